@@ -1,0 +1,128 @@
+"""Adaptive DOP853 steps and event location by root finding on the step length.
+
+The step and its error control follow Hairer's DOP853 as SciPy implements it (same tableau, same
+error norm, same step-size factors), compiled with numba so a step costs microseconds, not the
+tens of microseconds of interpreted Python.
+
+Events are never stepped past: when a guard changes sign over an accepted step from ``s0``, the
+crossing is found by root finding on the length ``dt`` of a single fresh DOP853 step from ``s0``.
+That function of ``dt`` is smooth and at least as accurate as the step itself, so the event time
+is exact to the integrator's accuracy, and the root finder brackets it to ``EVENT_TIME_TOL``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from slipmj.analytic.dop853_tableau import E3, E5, N_STAGES, A, B
+from slipmj.analytic.dynamics import N_STATE, guard, rhs
+
+SAFETY = 0.9
+MIN_FACTOR = 0.2
+MAX_FACTOR = 10.0
+ERROR_EXPONENT = -1.0 / 8.0
+EVENT_TIME_TOL = 1e-13  # s, width of the final bracket around an event time
+
+
+@njit(cache=True)
+def dop853_step(s: np.ndarray, f: np.ndarray, h: float, p: np.ndarray, k: np.ndarray,
+                s_new: np.ndarray, f_new: np.ndarray, rtol: float, atol: float) -> float:
+    """One DOP853 step of length ``h`` from ``s`` (with ``f = rhs(s)``).
+
+    Writes the 8th-order solution into ``s_new`` and its derivative into ``f_new``; ``k`` is
+    (13, 8) scratch. Returns the scaled error norm (accept the step when it is <= 1).
+    """
+    n = s.shape[0]
+    tmp = np.empty(n)
+    k[0, :] = f
+    for stage in range(1, N_STAGES):
+        for j in range(n):
+            acc = 0.0
+            for m in range(stage):
+                acc += A[stage, m] * k[m, j]
+            tmp[j] = s[j] + h * acc
+        rhs(tmp, p, k[stage])
+    for j in range(n):
+        acc = 0.0
+        for m in range(N_STAGES):
+            acc += B[m] * k[m, j]
+        s_new[j] = s[j] + h * acc
+    rhs(s_new, p, f_new)
+    k[N_STAGES, :] = f_new
+    err5 = 0.0
+    err3 = 0.0
+    for j in range(n):
+        scale = atol + max(abs(s[j]), abs(s_new[j])) * rtol
+        e5 = 0.0
+        e3 = 0.0
+        for m in range(N_STAGES + 1):
+            e5 += E5[m] * k[m, j]
+            e3 += E3[m] * k[m, j]
+        err5 += (e5 / scale) ** 2
+        err3 += (e3 / scale) ** 2
+    if err5 == 0.0 and err3 == 0.0:
+        return 0.0
+    return abs(h) * err5 / math.sqrt((err5 + 0.01 * err3) * n)
+
+
+@njit(cache=True)
+def step_factor(err: float) -> float:
+    """Factor for the next step length from the error norm of the last one."""
+    if err == 0.0:
+        return MAX_FACTOR
+    factor = SAFETY * err ** ERROR_EXPONENT
+    return min(MAX_FACTOR, max(MIN_FACTOR, factor))
+
+
+@njit(cache=True)
+def state_after(s0: np.ndarray, f0: np.ndarray, dt: float, p: np.ndarray, k: np.ndarray,
+                out: np.ndarray, f_out: np.ndarray) -> None:
+    """State a time ``dt`` (within one accepted step) after ``s0``, by one fresh DOP853 step."""
+    if dt == 0.0:
+        out[:] = s0
+        f_out[:] = f0
+    else:
+        dop853_step(s0, f0, dt, p, k, out, f_out, 1.0, 1.0)
+
+
+@njit(cache=True)
+def locate_event(kind: int, rising: bool, front: int, s0: np.ndarray, f0: np.ndarray,
+                 h: float, g0: float, g1: float, p: np.ndarray, k: np.ndarray) -> float:
+    """Time after ``s0`` at which guard ``kind`` crosses zero inside a step of length ``h``.
+
+    ``g0`` and ``g1`` are the guard at both ends, on opposite sides of zero; ``rising`` says
+    the event is the crossing to ``g >= 0`` (else to ``g <= 0``). Illinois regula
+    falsi on the step length keeps a bracket and converges superlinearly; the returned time is
+    the bracket end on the far side of the crossing (the event has happened there), within
+    ``EVENT_TIME_TOL`` of the root.
+    """
+    tmp = np.empty(N_STATE)
+    ftmp = np.empty(N_STATE)
+    a, b = 0.0, h
+    ga, gb = g0, g1
+    side = 0
+    for _ in range(200):
+        if b - a <= EVENT_TIME_TOL:
+            break
+        c = b - gb * (b - a) / (gb - ga)
+        if not (a < c < b):
+            c = 0.5 * (a + b)
+        state_after(s0, f0, c, p, k, tmp, ftmp)
+        gc = guard(kind, tmp, p, front)
+        if (gc >= 0.0) if rising else (gc <= 0.0):
+            # c is on b's side of the root: the far side moves in.
+            b, gb = c, gc
+            if side == -1:
+                ga *= 0.5
+            side = -1
+        else:
+            a, ga = c, gc
+            if side == 1:
+                gb *= 0.5
+            side = 1
+        if gc == 0.0:
+            break
+    return b

@@ -1,0 +1,65 @@
+"""Command-line pieces several subcommands share: the gait, model and run options."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from typing import Any
+
+from slipmj.params import GaitInit, ModelParams, ParameterError, RunSettings, load_toml
+
+# (flag, section, key, type, help)
+_OPTIONS = (
+    ("--speed", "init", "speed", float, "forward speed Vx at the first touchdown, m/s"),
+    ("--vy0", "init", "vy0", float, "downward vertical speed at the first touchdown, m/s"),
+    ("--attack", "init", "attack_deg", float, "angle of attack alpha0, degrees in (0, 90)"),
+    ("--phi0", "init", "phi0", float, "start angle of the swinging leg's pendulum, rad"),
+    ("--lp0", "init", "lp0", float, "initial pendulum length l_p0, m"),
+    ("--mass", "model", "mass", float, "body mass M, kg (default 80)"),
+    ("--gravity", "model", "gravity", float, "gravity g, m/s^2 (default 9.81)"),
+    ("--stiffness", "model", "stiffness", float, "leg stiffness k, N/m (default 20000)"),
+    ("--rest-length", "model", "rest_length", float, "leg rest length l0, m (default 1)"),
+    ("--steps", "run", "steps", int, "K, steps to run (default 100)"),
+    ("--max-period", "run", "max_period", int, "N, largest period searched (default 10)"),
+    ("--window", "run", "window", int, "m, apexes the periodicity test checks (default 2N)"),
+    ("--eps-v", "run", "eps_v", float, "periodicity tolerance on apex speed, m/s"),
+    ("--eps-y", "run", "eps_y", float, "periodicity tolerance on apex height, m"),
+    ("--stance-timeout", "run", "stance_timeout", float, "stance time limit, s (default 5)"),
+)
+
+
+def add_gait_options(parser: argparse.ArgumentParser, *, gait: bool = True) -> None:
+    """Add --config and the start-state/model/run flags (``gait=False`` leaves out init)."""
+    parser.add_argument("--config", metavar="FILE.toml",
+                        help="settings file with tables [model], [init], [run]; flags override")
+    for flag, section, key, typ, text in _OPTIONS:
+        if section == "init" and not gait:
+            continue
+        parser.add_argument(flag, dest=f"{section}__{key}", type=typ, default=None,
+                            metavar=typ.__name__.upper(), help=text)
+
+
+def settings_from_args(args: argparse.Namespace, *, gait: bool = True
+                       ) -> tuple[GaitInit | None, ModelParams, RunSettings]:
+    """Build the validated parameter objects from --config and the flags."""
+    tables: dict[str, dict[str, Any]] = {"model": {}, "init": {}, "run": {}}
+    if getattr(args, "config", None):
+        tables = load_toml(args.config)
+    for _flag, section, key, _typ, _text in _OPTIONS:
+        value = getattr(args, f"{section}__{key}", None)
+        if value is not None:
+            tables[section][key] = value
+    init = None
+    if gait:
+        missing = [flag for flag, section, key, *_ in _OPTIONS
+                   if section == "init" and key not in tables["init"]]
+        if missing:
+            raise ParameterError(
+                f"the start state needs {', '.join(missing)} (flags or [init] in --config)")
+        init = GaitInit.from_mapping(tables["init"], source="[init]")
+    return (init, ModelParams.from_mapping(tables["model"], source="[model]"),
+            RunSettings.from_mapping(tables["run"], source="[run]"))
+
+
+def replace(obj, **changes):
+    return dataclasses.replace(obj, **changes)

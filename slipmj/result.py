@@ -1,0 +1,169 @@
+"""Typed, engine-independent results: per-step records, periodicity and the run.
+
+Both engines return a :class:`SimResult`; ``to_dict()`` gives the same JSON for both, so the
+analysis, comparison and plotting code never asks which engine made a run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from slipmj.params import GaitInit, ModelParams, RunSettings
+
+
+def _none_if_nan(value: float | None) -> float | None:
+    return None if value is None or math.isnan(value) else float(value)
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """Step i: stance i, takeoff i, flight i with apex i, up to touchdown i+1.
+
+    Times in s, angles in rad (MODEL.md convention), speeds in m/s, lengths in m. A field is
+    None where its event did not happen (the run ended first, or touchdown came before apex).
+    """
+
+    index: int                 # i, from 1
+    leg: int                   # which leg (0 or 1) is the stance leg of this step
+    td_t: float                # touchdown i
+    td_phi: float              # stance leg angle at touchdown i
+    td_foot_x: float           # where its foot landed
+    to_t: float | None = None  # takeoff i
+    to_vx: float | None = None
+    to_vy: float | None = None
+    to_phi: float | None = None     # eq. 4 pendulum angle of the leg taking off
+    to_phidot: float | None = None  # eq. 4 pendulum rate
+    lp: float | None = None         # l_p(i), set at takeoff i by eq. 5
+    apex_t: float | None = None
+    apex_vx: float | None = None
+    apex_y: float | None = None
+    next_td_t: float | None = None  # touchdown i+1
+
+    @property
+    def stance_duration(self) -> float | None:
+        return None if self.to_t is None else self.to_t - self.td_t
+
+    @property
+    def flight_duration(self) -> float | None:
+        if self.to_t is None or self.next_td_t is None:
+            return None
+        return self.next_td_t - self.to_t
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["stance_duration"] = self.stance_duration
+        d["flight_duration"] = self.flight_duration
+        return d
+
+
+@dataclass(frozen=True)
+class Periodicity:
+    """n-step periodicity of the apex sequence (Fig. 2) and its means; eq. 7 correlation.
+
+    n = 0: no period up to N was found (or the run did not complete). The means are over the
+    last n apexes and None when n = 0; corr_vx_lp is None unless n > 1.
+    """
+
+    n: int
+    vx_mean: float | None
+    ya_mean: float | None
+    lp_mean: float | None
+    energy: float | None
+    corr_vx_lp: float | None
+    k_step_stable: bool        # completed all K steps without an early end
+    eps_v: float
+    eps_y: float
+    window: int
+    max_period: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A uniformly sampled run, arrays of shape (n,) (legs: shape (n, 2)).
+
+    stance_leg is -1 in flight; front_leg is the leg that lands next (in stance, the one
+    swinging); stance_foot_x is NaN in flight. Angles are rad, lengths m, speeds m/s.
+    """
+
+    t: np.ndarray
+    com: np.ndarray           # (n, 2) x, y
+    com_vel: np.ndarray       # (n, 2) vx, vy
+    phi: np.ndarray           # (n, 2) leg angles: pendulum angle if swinging, geometric if stance
+    phidot: np.ndarray        # (n, 2)
+    lp: np.ndarray
+    stance_leg: np.ndarray    # int
+    front_leg: np.ndarray     # int
+    stance_foot_x: np.ndarray
+    leg_length: np.ndarray    # (n, 2) l0 for swinging legs, spring length for the stance leg
+    energy: np.ndarray        # J, MODEL.md's E
+
+
+@dataclass(frozen=True)
+class SimResult:
+    engine: str
+    params: ModelParams
+    init: GaitInit
+    settings: RunSettings
+    outcome: str
+    end_t: float
+    steps: tuple[StepRecord, ...]
+    periodicity: Periodicity
+    energy_drift: float        # max |E - E0| / E0 over the run
+    trajectory: Trajectory | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of completed steps (touchdown i+1 reached)."""
+        return sum(1 for s in self.steps if s.next_td_t is not None)
+
+    def column(self, name: str) -> np.ndarray:
+        """One StepRecord field over all steps as a float array, NaN where it is None."""
+        return step_column(self.steps, name)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "engine": self.engine,
+            "params": self.params.to_dict(),
+            "init": self.init.to_dict(),
+            "settings": self.settings.to_dict(),
+            "outcome": self.outcome,
+            "end_t": self.end_t,
+            "steps_completed": self.n_steps,
+            "energy_drift": self.energy_drift,
+            "steps": [s.to_dict() for s in self.steps],
+            "periodicity": self.periodicity.to_dict(),
+        }
+
+
+def step_column(steps: tuple[StepRecord, ...], name: str) -> np.ndarray:
+    """One StepRecord field over ``steps`` as a float array, NaN where it is None."""
+    values = (getattr(s, name) for s in steps)
+    return np.array([np.nan if v is None else v for v in values], dtype=float)
+
+
+def step_records_from_array(rec: np.ndarray, columns: dict[str, int]) -> tuple[StepRecord, ...]:
+    """Build StepRecords from an engine's (K+1, n) record array (NaN = did not happen).
+
+    Row i is step i+1; the last row holds only touchdown K+1, which becomes step K's
+    next_td_t.
+    """
+    records = []
+    td_t = rec[:, columns["td_t"]]
+    n_rows = int(np.sum(~np.isnan(td_t)))
+    for i in range(min(n_rows, rec.shape[0] - 1)):
+        row = rec[i]
+        values = {name: _none_if_nan(row[c]) for name, c in columns.items()
+                  if name not in ("leg", "td_t", "td_phi", "td_foot_x")}
+        records.append(StepRecord(
+            index=i + 1, leg=int(row[columns["leg"]]), td_t=float(row[columns["td_t"]]),
+            td_phi=float(row[columns["td_phi"]]), td_foot_x=float(row[columns["td_foot_x"]]),
+            next_td_t=_none_if_nan(td_t[i + 1]), **values))
+    return tuple(records)
