@@ -104,6 +104,9 @@ class Trajectory:
     stance_foot_x: np.ndarray
     leg_length: np.ndarray    # (n, 2) l0 for swinging legs, spring length for the stance leg
     energy: np.ndarray        # J, MODEL.md's E
+    phi_ref: np.ndarray | None = None     # (n, 2) pendulum reference angle (NaN in stance)
+    hip_torque: np.ndarray | None = None  # (n, 2) N m (zero in the massless analytic model)
+    grf: np.ndarray | None = None         # (n, 2) ground reaction force (x, y) on the body, N
 
 
 @dataclass(frozen=True)

@@ -62,6 +62,12 @@ def trajectory_from_samples(samples: np.ndarray, params: ModelParams) -> Traject
     # The stance leg's angle is geometry (foot to CoM); its pendulum entry is frozen meanwhile.
     phi[rows, stance[rows]] = np.arctan2(xr[rows], com[rows, 1])
     leg_length[rows, stance[rows]] = spring[rows]
+    phi_ref = phi.copy()
+    phi_ref[rows, stance[rows]] = np.nan
+    force = np.zeros((len(samples), 2))  # spring force on the body along foot-to-CoM, N
+    push = params.stiffness * (params.rest_length - spring[rows]) / spring[rows]
+    force[rows, 0] = push * xr[rows]
+    force[rows, 1] = push * com[rows, 1]
     total = np.array([energy(params.mass, params.gravity, params.stiffness, params.rest_length,
                              y, vx, vy, ll) for (y, vx, vy, ll)
                       in zip(com[:, 1], vel[:, 0], vel[:, 1], spring, strict=False)])
@@ -69,4 +75,5 @@ def trajectory_from_samples(samples: np.ndarray, params: ModelParams) -> Traject
         t=samples[:, e.SMP_T].copy(), com=com, com_vel=vel, phi=phi,
         phidot=samples[:, [e.SMP_PHIDOT0, e.SMP_PHIDOT1]].copy(), lp=samples[:, e.SMP_LP].copy(),
         stance_leg=stance, front_leg=samples[:, e.SMP_FRONT].astype(int),
-        stance_foot_x=foot.copy(), leg_length=leg_length, energy=total)
+        stance_foot_x=foot.copy(), leg_length=leg_length, energy=total, phi_ref=phi_ref,
+        hip_torque=np.zeros((len(samples), 2)), grf=force)
