@@ -149,9 +149,9 @@ class RunSettings(_Validated):
     eps_v: float = field(default=1e-3, metadata=_bound("eps_v", "m/s", low=0.0))
     eps_y: float = field(default=1e-3, metadata=_bound("eps_y", "m", low=0.0))
     stance_timeout: float = field(default=5.0, metadata=_bound("stance_timeout", "s", low=0.0))
-    rtol: float = field(default=1e-11, metadata=_bound("rtol", "", low=1e-15, high=1e-3,
+    rtol: float = field(default=1e-12, metadata=_bound("rtol", "", low=1e-15, high=1e-3,
                                                        low_closed=True, high_closed=True))
-    atol: float = field(default=1e-11, metadata=_bound("atol", "", low=1e-15, high=1e-3,
+    atol: float = field(default=1e-12, metadata=_bound("atol", "", low=1e-15, high=1e-3,
                                                        low_closed=True, high_closed=True))
 
     @property

@@ -8,13 +8,11 @@ follow one reference.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
 from slipmj.analytic.dynamics import N_STATE, P_STANCE, model_params, rhs
-from slipmj.analytic.integrator import dop853_step
+from slipmj.analytic.integrator import WORK_ROWS, dop853_step
 
 MAX_SUBSTEP = 1e-3  # s; one DOP853 step of this length is exact to ~1e-16 for l_p >= 0.05 m
 
@@ -32,13 +30,13 @@ def advance_pendulums(phi: np.ndarray, phidot: np.ndarray, stance_leg: int, lp: 
     f = np.empty(N_STATE)
     s_new = np.empty(N_STATE)
     f_new = np.empty(N_STATE)
-    k = np.empty((13, N_STATE))
+    k = np.empty((WORK_ROWS, N_STATE))
     p = model_params(1.0, gravity, 1.0, 1.0, lp)
     p[P_STANCE] = -1.0  # the CoM entries are unused here; keep them ballistic and harmless
     for leg in range(2):
         s[4 + 2 * leg] = phi[leg]
         s[5 + 2 * leg] = phidot[leg]
-    n = int(math.ceil(dt / MAX_SUBSTEP))
+    n = int(dt / MAX_SUBSTEP) + 1
     h = dt / n
     for _ in range(n):
         rhs(s, p, f)

@@ -29,7 +29,13 @@ from slipmj.analytic.dynamics import (
     rhs,
     stance_leg_length,
 )
-from slipmj.analytic.integrator import dop853_step, locate_event, state_after, step_factor
+from slipmj.analytic.integrator import (
+    WORK_ROWS,
+    dop853_step,
+    locate_event,
+    state_after,
+    step_factor,
+)
 from slipmj.control import takeoff_map, updated_pendulum_length
 from slipmj.mechanics import attack_to_leg_angle, energy, foot_height, foot_x, start_state
 from slipmj.outcomes import (
@@ -125,7 +131,7 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, speed
     f = np.empty(N_STATE)
     s1 = np.empty(N_STATE)
     f1 = np.empty(N_STATE)
-    k = np.empty((13, N_STATE))
+    k = np.empty((WORK_ROWS, N_STATE))
     com0 = np.zeros(4)
     p = model_params(mass, gravity, stiffness, rest, lp0)
 

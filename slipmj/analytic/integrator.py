@@ -25,6 +25,7 @@ MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
 ERROR_EXPONENT = -1.0 / 8.0
 EVENT_TIME_TOL = 1e-13  # s, width of the final bracket around an event time
+WORK_ROWS = N_STAGES + 2  # rows of the scratch array k: the stages, f_new, one stage input
 
 
 @njit(cache=True)
@@ -33,10 +34,10 @@ def dop853_step(s: np.ndarray, f: np.ndarray, h: float, p: np.ndarray, k: np.nda
     """One DOP853 step of length ``h`` from ``s`` (with ``f = rhs(s)``).
 
     Writes the 8th-order solution into ``s_new`` and its derivative into ``f_new``; ``k`` is
-    (13, 8) scratch. Returns the scaled error norm (accept the step when it is <= 1).
+    (WORK_ROWS, 8) scratch. Returns the scaled error norm (accept the step when it is <= 1).
     """
     n = s.shape[0]
-    tmp = np.empty(n)
+    tmp = k[N_STAGES + 1]
     k[0, :] = f
     for stage in range(1, N_STAGES):
         for j in range(n):
