@@ -1,0 +1,94 @@
+"""What one sweep task does on a worker: run a batch of grid points and summarise each run.
+
+This module is imported once per worker process (Dask pickles :func:`run_batch` by reference),
+and with it the compiled analytic engine, which numba loads from its on-disk cache: no task
+recompiles anything.
+
+Each point becomes one row of :data:`COLUMNS`. The classification is
+:func:`slipmj.analysis.periodicity`, the same function ``slipmj.simulate`` uses, applied to the
+engine's plain record arrays, so a sweep row and a ``simulate`` result always agree.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from slipmj import analytic, outcomes
+from slipmj.analysis import periodicity
+from slipmj.analytic import engine as _engine
+from slipmj.params import GaitInit, ModelParams, RunSettings
+from slipmj.result import SimResult
+from slipmj.sweep.grid import AXES
+
+# Result columns: the grid point, how the run ended and its Fig. 2 classification.
+#   point: index of the point in the grid (Grid.points() row); outcome: slipmj.outcomes name;
+#   steps: steps survived (touchdown i+1 reached); n: period (0 = none up to N);
+#   vx_mean (m/s), ya_mean (m), lp_mean (m): means over the last n apexes (NaN when n = 0);
+#   energy: E = 1/2 M Vx_bar^2 + M g y_a_bar (J, NaN when n = 0); corr_vx_lp: eq. 7 over the
+#   last m apexes (NaN unless n > 1); energy_drift: largest relative energy error of the run.
+FLOAT_RESULTS = ("vx_mean", "ya_mean", "lp_mean", "energy", "corr_vx_lp", "energy_drift")
+COLUMNS = ("point", *AXES, "outcome", "steps", "n", *FLOAT_RESULTS)
+
+
+def summarise_raw(code: int, rec: np.ndarray, drift: float, *, params: ModelParams,
+                  settings: RunSettings) -> dict[str, Any]:
+    """One row from ``analytic.run_raw``'s ``(outcome_code, records, ..., energy_drift)``.
+
+    ``rec`` is the ``(K+1, 13)`` record array; its rows 0..K-1 are steps 1..K, exactly the steps
+    a SimResult holds, and its touchdown column says how many steps were survived.
+    """
+    k = rec.shape[0] - 1
+    touchdowns = int(np.count_nonzero(~np.isnan(rec[:, _engine.REC_TD_T])))
+    per = periodicity(rec[:k, _engine.REC_APEX_VX], rec[:k, _engine.REC_APEX_Y],
+                      rec[:k, _engine.REC_LP], completed=code == outcomes.COMPLETED,
+                      params=params, settings=settings)
+    return {"outcome": outcomes.name(code), "steps": touchdowns - 1, "n": per.n,
+            **_periodicity_values(per), "energy_drift": float(drift)}
+
+
+def summarise_result(result: SimResult) -> dict[str, Any]:
+    """The same row from a full SimResult (any engine)."""
+    return {"outcome": result.outcome, "steps": result.n_steps, "n": result.periodicity.n,
+            **_periodicity_values(result.periodicity), "energy_drift": result.energy_drift}
+
+
+def _periodicity_values(per) -> dict[str, float]:
+    return {name: np.nan if getattr(per, name) is None else float(getattr(per, name))
+            for name in ("vx_mean", "ya_mean", "lp_mean", "energy", "corr_vx_lp")}
+
+
+def run_batch(points: np.ndarray, *, first_point: int, model: Mapping[str, Any],
+              run: Mapping[str, Any], engine: str = "analytic") -> dict[str, np.ndarray]:
+    """Run every row of ``points`` (``(B, 5)``, columns in AXES order) for K steps.
+
+    first_point: grid index of ``points[0]`` (rows are numbered consecutively from it).
+    model, run: ModelParams and RunSettings as dicts (plain data crosses process boundaries
+        without pickling classes). engine: "analytic" (fast path) or "mujoco" (slow; small sweeps).
+    Returns the columns of :data:`COLUMNS` as arrays of length B.
+    """
+    params = ModelParams(**model)
+    settings = RunSettings(**run)
+    rows = []
+    for values in points:
+        init = GaitInit(**dict(zip(AXES, (float(v) for v in values), strict=True)))
+        if engine == "analytic":
+            code, rec, _end, drift, _samples = analytic.run_raw(init, params, settings)
+            rows.append(summarise_raw(code, rec, drift, params=params, settings=settings))
+        else:
+            from slipmj.api import simulate
+
+            rows.append(summarise_result(simulate(init, engine=engine, params=params,
+                                                  settings=settings)))
+    out: dict[str, np.ndarray] = {
+        "point": np.arange(first_point, first_point + len(points), dtype=np.int64)}
+    for j, axis in enumerate(AXES):
+        out[axis] = np.asarray(points[:, j], dtype=float)
+    out["outcome"] = np.array([r["outcome"] for r in rows], dtype=object)
+    out["steps"] = np.array([r["steps"] for r in rows], dtype=np.int32)
+    out["n"] = np.array([r["n"] for r in rows], dtype=np.int32)
+    for name in FLOAT_RESULTS:
+        out[name] = np.array([r[name] for r in rows], dtype=float)
+    return out

@@ -1,0 +1,177 @@
+"""Run a sweep on Dask: a LocalCluster on every local core, or an existing cluster.
+
+The client (this process) owns the directory: it submits one task per unfinished shard, and
+writes each task's rows as a shard the moment it comes back (see :mod:`slipmj.sweep.store`).
+Workers need no shared file system, and a worker that dies mid-task only costs that task, which
+Dask reruns elsewhere. Interrupting the client (Ctrl-C, SIGKILL) loses at most the shards in
+flight; rerunning the same command continues with the missing ones.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import time
+from collections import Counter
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from slipmj.params import ParameterError
+from slipmj.sweep.batch import run_batch
+from slipmj.sweep.grid import Grid, default_batch, shard_bounds
+from slipmj.sweep.store import SweepStore, check_same_sweep, read_existing_manifest
+
+ENGINES = ("analytic", "mujoco")
+
+
+@dataclass(frozen=True)
+class SweepReport:
+    """What a ``run_sweep`` call did.
+
+    points: grid size; shards: total shards; skipped: shards already finished before this call;
+    computed: shards computed now; seconds: wall time of this call's computation; workers: Dask
+    workers used; outcomes, periods: counts over the shards computed now.
+    """
+
+    directory: Path
+    points: int
+    shards: int
+    skipped: int
+    computed: int
+    computed_points: int
+    seconds: float
+    workers: int
+    batch: int
+    outcomes: dict[str, int] = field(default_factory=dict)
+    periods: dict[int, int] = field(default_factory=dict)
+
+    @property
+    def points_per_second(self) -> float:
+        return self.computed_points / self.seconds if self.seconds > 0 else float("nan")
+
+
+def local_worker_count() -> int:
+    """All cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+@contextlib.contextmanager
+def dask_client(*, scheduler: str | None, workers: int | None) -> Iterator[object]:
+    """A distributed Client: on ``scheduler`` (an address like tcp://host:8786), or on a
+    LocalCluster of ``workers`` processes (default: all cores) with one thread each."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        if workers is not None:
+            raise ParameterError("--workers applies to the local cluster only; with --scheduler "
+                                 "the cluster's own workers run the sweep")
+        try:
+            client = Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError) as err:
+            raise ParameterError(f"cannot reach the Dask scheduler at {scheduler!r}: {err}") \
+                from None
+        with client:
+            yield client
+        return
+    n = workers if workers is not None else local_worker_count()
+    if n < 1:
+        raise ParameterError(f"workers must be >= 1, got {n}")
+    # Processes, not threads: the engine holds the GIL. No dashboard: nothing to serve.
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                      dashboard_address=None, silence_logs=40) as cluster, \
+            Client(cluster) as client:
+        yield client
+
+
+def run_sweep(grid: Grid, directory: str | Path, *, scheduler: str | None = None,
+              workers: int | None = None, batch: int | None = None, engine: str = "analytic",
+              grid_text: str | None = None, progress: bool = True) -> SweepReport:
+    """Sweep ``grid`` into ``directory``, continuing an interrupted sweep of the same grid.
+
+    scheduler: address of an existing Dask scheduler; None starts a LocalCluster of ``workers``
+        processes (default all cores). batch: points per task (default
+        :func:`slipmj.sweep.grid.default_batch`; a resumed sweep keeps the batch it started with).
+    engine: "analytic" (default) or "mujoco" (slow; for small sweeps).
+    """
+    from slipmj import __version__
+
+    if engine not in ENGINES:
+        raise ParameterError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    if batch is not None and (isinstance(batch, bool) or not isinstance(batch, int)
+                              or batch < 1):
+        raise ParameterError(f"batch must be an integer >= 1 point, got {batch!r}")
+    directory = Path(directory)
+    extra = {"engine": engine, "slipmj_version": __version__}
+    manifest = {"fingerprint": grid.fingerprint(extra=extra), **extra,
+                "grid": grid.describe(), "model": grid.params.to_dict(),
+                "run": grid.settings.to_dict(), "points": grid.size}
+    old = read_existing_manifest(directory)
+    if old is not None:
+        # Refuse a different sweep before any cluster starts; a resumed sweep keeps its batch.
+        check_same_sweep(old, {**manifest, "batch": batch or old.get("batch")}, directory)
+        batch = old["batch"]
+    with contextlib.ExitStack() as stack:
+        client = None
+        n_workers = 0
+        if batch is None:
+            client = stack.enter_context(dask_client(scheduler=scheduler, workers=workers))
+            n_workers = _worker_count(client)
+            batch = default_batch(grid.size, n_workers)
+        bounds = shard_bounds(grid.size, batch)
+        manifest.update(batch=batch, shards=len(bounds))
+        store = SweepStore.create_or_resume(directory, manifest, grid_text=grid_text)
+        done = store.finished()
+        todo = [i for i in range(len(bounds)) if i not in done]
+        if todo and client is None:
+            client = stack.enter_context(dask_client(scheduler=scheduler, workers=workers))
+            n_workers = _worker_count(client)
+        report = _compute(client, store, grid, bounds, todo, engine=engine, progress=progress)
+    return SweepReport(directory=directory, points=grid.size, shards=len(bounds),
+                       skipped=len(bounds) - len(todo), workers=n_workers, batch=batch,
+                       **report)
+
+
+def _worker_count(client) -> int:
+    return max(1, len(client.scheduler_info()["workers"]))
+
+
+def _compute(client, store: SweepStore, grid: Grid, bounds: list[tuple[int, int]],
+             todo: list[int], *, engine: str, progress: bool) -> dict:
+    from distributed import as_completed
+    from tqdm import tqdm
+
+    outcomes: Counter[str] = Counter()
+    periods: Counter[int] = Counter()
+    todo_points = sum(bounds[i][1] - bounds[i][0] for i in todo)
+    start = time.perf_counter()
+    if todo:
+        points = grid.points()
+        model, run = grid.params.to_dict(), grid.settings.to_dict()
+        futures = {}
+        for i in todo:
+            a, b = bounds[i]
+            key = f"slipmj-shard-{i}-{store.manifest['fingerprint'][:16]}"
+            future = client.submit(run_batch, points[a:b], first_point=a, model=model, run=run,
+                                   engine=engine, key=key)
+            futures[future] = i
+        with tqdm(total=grid.size, initial=grid.size - todo_points, unit="pt", unit_scale=True,
+                  disable=not progress, desc="sweep", smoothing=0.1) as bar:
+            try:
+                for future in as_completed(futures):
+                    i = futures[future]
+                    columns = future.result()
+                    store.write_shard(i, columns)
+                    outcomes.update(columns["outcome"].tolist())
+                    periods.update(int(n) for n in columns["n"] if n > 0)
+                    bar.update(len(columns["point"]))
+                    future.release()
+            except BaseException:
+                client.cancel(list(futures))
+                raise
+    seconds = time.perf_counter() - start
+    return {"computed": len(todo), "computed_points": todo_points, "seconds": seconds,
+            "outcomes": dict(outcomes), "periods": dict(sorted(periods.items()))}

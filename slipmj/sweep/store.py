@@ -1,0 +1,185 @@
+"""A sweep's directory: a manifest and one Parquet shard per finished task.
+
+Layout of DIR::
+
+    manifest.json            what is being swept: fingerprint, grid, settings, batch, version
+    grid.toml                a copy of the grid file, for the record
+    shards/part-000123.parquet   the rows of shard 123 (points [123*batch, 124*batch))
+
+A shard is written to a temporary name in ``shards/``, flushed to disk and renamed into place
+(``os.replace`` is atomic), so a shard file either exists complete or not at all; an interrupted
+write leaves only a ``.tmp`` file, which is removed on the next open. A shard's presence is what
+"finished" means, so a rerun recomputes exactly the missing shards and no row is ever written
+twice. The manifest fingerprints the points and settings: a different grid, settings, engine,
+batch size or slipmj version in the same DIR is refused rather than mixed in.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from slipmj.params import ParameterError
+from slipmj.sweep.batch import COLUMNS, FLOAT_RESULTS
+from slipmj.sweep.grid import AXES
+
+MANIFEST = "manifest.json"
+SHARDS = "shards"
+METADATA_KEY = b"slipmj.sweep"
+_SHARD_NAME = re.compile(r"^part-(\d{6,})\.parquet$")
+
+SCHEMA = pa.schema(
+    [("point", pa.int64()), *((a, pa.float64()) for a in AXES),
+     ("outcome", pa.string()), ("steps", pa.int32()), ("n", pa.int32()),
+     *((c, pa.float64()) for c in FLOAT_RESULTS)])
+assert tuple(SCHEMA.names) == COLUMNS
+
+
+class SweepMismatchError(ParameterError):
+    """DIR already holds a different sweep; the message says what differs and what to do."""
+
+
+class SweepStore:
+    """The shards and manifest of one sweep directory.
+
+    Open it with :meth:`create_or_resume`; :meth:`finished` lists finished shards,
+    :meth:`write_shard` adds one atomically, :func:`read_sweep` reads them all back.
+    """
+
+    def __init__(self, directory: Path, manifest: Mapping[str, Any]) -> None:
+        self.directory = directory
+        self.manifest = dict(manifest)
+        self.shard_dir = directory / SHARDS
+
+    @classmethod
+    def create_or_resume(cls, directory: str | Path, manifest: Mapping[str, Any], *,
+                         grid_text: str | None = None) -> SweepStore:
+        """Open DIR for ``manifest``'s sweep: create it, or check that it holds the same sweep.
+
+        Raises SweepMismatchError when DIR holds another sweep (different fingerprint or batch)
+        and ParameterError when DIR exists but is not a sweep directory.
+        """
+        directory = Path(directory)
+        path = directory / MANIFEST
+        if path.exists():
+            check_same_sweep(json.loads(path.read_text()), manifest, directory)
+        else:
+            if directory.exists() and any(directory.iterdir()):
+                raise ParameterError(
+                    f"--out {str(directory)!r} exists, is not empty and holds no sweep "
+                    f"({MANIFEST} missing); choose a new or empty directory")
+            (directory / SHARDS).mkdir(parents=True, exist_ok=True)
+            if grid_text is not None:
+                _atomic_write_bytes(directory / "grid.toml", grid_text.encode())
+            _atomic_write_bytes(path, json.dumps(manifest, indent=2, sort_keys=True).encode())
+        store = cls(directory, manifest)
+        store.shard_dir.mkdir(exist_ok=True)
+        for leftover in store.shard_dir.glob("*.tmp"):
+            leftover.unlink(missing_ok=True)  # an interrupted write; its shard is not finished
+        return store
+
+    def shard_path(self, index: int) -> Path:
+        return self.shard_dir / f"part-{index:06d}.parquet"
+
+    def finished(self) -> set[int]:
+        """Indices of the shards already written."""
+        found = set()
+        for path in self.shard_dir.iterdir():
+            match = _SHARD_NAME.match(path.name)
+            if match:
+                found.add(int(match.group(1)))
+        return found
+
+    def write_shard(self, index: int, columns: Mapping[str, np.ndarray]) -> Path:
+        """Write shard ``index`` from :func:`slipmj.sweep.batch.run_batch`'s columns, atomically."""
+        table = pa.table({name: columns[name] for name in COLUMNS}, schema=SCHEMA)
+        table = table.replace_schema_metadata(
+            {METADATA_KEY: json.dumps(_metadata(self.manifest)).encode()})
+        final = self.shard_path(index)
+        tmp = final.with_name(f"{final.name}.{os.getpid()}.tmp")
+        with open(tmp, "wb") as handle:
+            pq.write_table(table, handle, compression="zstd")
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, final)
+        return final
+
+
+def _metadata(manifest: Mapping[str, Any]) -> dict[str, Any]:
+    keys = ("slipmj_version", "engine", "model", "run", "grid", "fingerprint")
+    return {k: manifest[k] for k in keys if k in manifest}
+
+
+def read_existing_manifest(directory: str | Path) -> dict[str, Any] | None:
+    """The manifest in DIR, or None if there is none yet."""
+    path = Path(directory) / MANIFEST
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def check_same_sweep(old: Mapping[str, Any], new: Mapping[str, Any], directory: Path) -> None:
+    """Raise SweepMismatchError unless ``new`` describes the sweep of manifest ``old``."""
+    hint = "use another --out directory, or delete this one to start over"
+    if old.get("fingerprint") != new.get("fingerprint"):
+        differs = [k for k in ("slipmj_version", "engine", "model", "run", "grid")
+                   if old.get(k) != new.get(k)]
+        what = ", ".join(differs) if differs else "the grid points"
+        old_fp, new_fp = str(old.get("fingerprint", "?"))[:12], str(new.get("fingerprint"))[:12]
+        raise SweepMismatchError(
+            f"{str(directory)!r} holds a different sweep (fingerprint {old_fp}, this one "
+            f"{new_fp}; differs in: {what}); "
+            f"results are not mixed: {hint}")
+    if old.get("batch") != new.get("batch"):
+        raise SweepMismatchError(
+            f"{str(directory)!r} was started with --batch {old.get('batch')}, not "
+            f"{new.get('batch')}; rerun with --batch {old.get('batch')} (or leave it out) "
+            "to continue it")
+
+
+def read_manifest(directory: str | Path) -> dict[str, Any]:
+    """The manifest of a sweep DIR (ParameterError if DIR holds no sweep)."""
+    path = Path(directory) / MANIFEST
+    if not path.exists():
+        raise ParameterError(f"{str(directory)!r} holds no sweep ({MANIFEST} missing)")
+    return json.loads(path.read_text())
+
+
+def read_sweep(directory: str | Path, *, columns: list[str] | None = None) -> pa.Table:
+    """All finished rows of a sweep DIR as one table sorted by ``point``.
+
+    The table's schema metadata (key ``slipmj.sweep``) holds the settings, grid and version.
+    """
+    manifest = read_manifest(directory)
+    paths = sorted(p for p in (Path(directory) / SHARDS).iterdir() if _SHARD_NAME.match(p.name))
+    cols = None if columns is None else list(dict.fromkeys(["point", *columns]))
+    tables = [pq.read_table(p, columns=cols) for p in paths]
+    if tables:
+        table = pa.concat_tables(tables)
+        table = table.sort_by("point")
+    else:
+        table = SCHEMA.empty_table() if cols is None else \
+            pa.schema([SCHEMA.field(c) for c in cols]).empty_table()
+    return table.replace_schema_metadata(
+        {METADATA_KEY: json.dumps(_metadata(manifest)).encode()})
+
+
+def sweep_metadata(table: pa.Table) -> dict[str, Any]:
+    """The settings, grid and version stored with a sweep table."""
+    meta = table.schema.metadata or {}
+    return json.loads(meta.get(METADATA_KEY, b"{}"))
+
+
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as handle:
+        handle.write(data)
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(tmp, path)
