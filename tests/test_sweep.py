@@ -1,0 +1,210 @@
+"""Sweeps: rows equal direct simulate() runs; resume after SIGKILL; refusal; a real cluster."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from slipmj import GaitInit, ModelParams, RunSettings, simulate
+from slipmj.cli import main
+from slipmj.sweep import AXES, SweepMismatchError, parse_grid, read_sweep, run_sweep
+from slipmj.sweep.batch import run_batch
+
+SMALL = {"speed": [1.1, 1.2, 1.3], "vy0": [0.7, 0.8], "attack_deg": [80.0, 82.0],
+         "phi0": [0.2], "lp0": [0.13, 0.15]}
+# Around the reference gait: a few thousand points, many of them completed 100-step runs.
+KILL_GRID = """\
+speed = {start = 1.0, stop = 1.4, num = 15}
+vy0 = {start = 0.7, stop = 0.9, num = 10}
+attack_deg = {start = 80.0, stop = 84.0, num = 4}
+phi0 = [0.15, 0.2, 0.25]
+lp0 = {start = 0.13, stop = 0.17, num = 2}
+"""
+
+
+def rows_by_point(table) -> dict[int, dict]:
+    return {r["point"]: r for r in table.to_pylist()}
+
+
+def same(a: float, b: float | None) -> bool:
+    return (b is None and math.isnan(a)) or a == b
+
+
+def test_batch_rows_equal_direct_simulate_results():
+    grid = parse_grid(SMALL)
+    points = grid.points()
+    cols = run_batch(points, first_point=7, model=ModelParams().to_dict(),
+                     run=RunSettings().to_dict())
+    assert list(cols["point"]) == list(range(7, 7 + len(points)))
+    periodic = 0
+    for j, values in enumerate(points):
+        result = simulate(GaitInit(**dict(zip(AXES, values, strict=True))))
+        p = result.periodicity
+        assert cols["outcome"][j] == result.outcome
+        assert cols["steps"][j] == result.n_steps
+        assert cols["n"][j] == p.n
+        for name in ("vx_mean", "ya_mean", "lp_mean", "energy", "corr_vx_lp"):
+            assert same(cols[name][j], getattr(p, name)), (j, name)
+        assert cols["energy_drift"][j] == result.energy_drift
+        periodic += p.n > 0
+    assert periodic > 0 and periodic < len(points)  # the grid holds both kinds of run
+    assert "completed" in cols["outcome"] and set(cols["outcome"]) != {"completed"}
+
+
+def test_local_sweep_writes_every_point_once_with_metadata(tmp_path):
+    grid = parse_grid({**SMALL, "run": {"steps": 60}})
+    report = run_sweep(grid, tmp_path / "out", workers=2, batch=5, progress=False)
+    assert (report.points, report.shards, report.skipped, report.computed) == (24, 5, 0, 5)
+    table = read_sweep(tmp_path / "out")
+    assert table.column("point").to_pylist() == list(range(24))
+    np.testing.assert_array_equal(
+        np.column_stack([table.column(a).to_numpy() for a in AXES]), grid.points())
+    direct = run_batch(grid.points(), first_point=0, model=grid.params.to_dict(),
+                       run=grid.settings.to_dict())
+    assert table.column("outcome").to_pylist() == list(direct["outcome"])
+    np.testing.assert_array_equal(table.column("n").to_numpy(), direct["n"])
+    meta = json.loads(table.schema.metadata[b"slipmj.sweep"])
+    assert meta["run"]["steps"] == 60 and meta["engine"] == "analytic"
+    assert meta["slipmj_version"]
+    # a rerun finds everything done and computes nothing
+    again = run_sweep(grid, tmp_path / "out", workers=2, progress=False)
+    assert (again.skipped, again.computed) == (5, 0)
+
+
+def test_a_different_grid_or_batch_in_the_same_directory_is_refused(tmp_path):
+    out = tmp_path / "out"
+    run_sweep(parse_grid(SMALL), out, workers=1, batch=8, progress=False)
+    before = sorted(p.name for p in (out / "shards").iterdir())
+    with pytest.raises(SweepMismatchError, match=r"holds a different sweep .*differs in: grid"):
+        run_sweep(parse_grid({**SMALL, "lp0": [0.13, 0.16]}), out, workers=1, progress=False)
+    with pytest.raises(SweepMismatchError, match="differs in: run"):
+        run_sweep(parse_grid({**SMALL, "run": {"eps_v": 1e-4}}), out, workers=1,
+                  progress=False)
+    with pytest.raises(SweepMismatchError, match="started with --batch 8"):
+        run_sweep(parse_grid(SMALL), out, workers=1, batch=4, progress=False)
+    assert sorted(p.name for p in (out / "shards").iterdir()) == before
+    assert read_sweep(out).num_rows == 24
+
+
+def test_cli_refuses_bad_grid_and_foreign_directory(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('speed = [1.2]\nvy0 = [0.8]\nattack_deg = [95.0]\nphi0 = [0.2]\nlp0 = [0.1]\n')
+    assert main(["sweep", "--grid", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert "attack_deg must be in (0, 90) deg, got 95.0" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()  # refused before anything was made
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("mine")
+    good = tmp_path / "good.toml"
+    good.write_text('speed = [1.2]\nvy0 = [0.8]\nattack_deg = [82.0]\nphi0 = [0.2]\nlp0 = [0.15]\n')
+    assert main(["sweep", "--grid", str(good), "--out", str(foreign), "--workers", "1",
+                 "--no-progress"]) == 2
+    assert "holds no sweep" in capsys.readouterr().err
+
+
+def _shard_stats(shards: Path) -> dict[str, tuple[int, int]]:
+    return {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in shards.glob("*.parquet")}
+
+
+def test_sweep_killed_mid_way_resumes_without_loss_or_repeats(tmp_path):
+    grid_file = tmp_path / "grid.toml"
+    grid_file.write_text(KILL_GRID)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-c", "import sys; from slipmj.cli import main; sys.exit(main())",
+           "sweep", "--grid", str(grid_file), "--out",
+           str(out), "--workers", "2", "--batch", "40", "--no-progress"]
+    # Its own session, so SIGKILL reaches the sweep and the Dask workers it started.
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    shards = out / "shards"
+    deadline = time.monotonic() + 120
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if shards.is_dir() and len(list(shards.glob("*.parquet"))) >= 3:
+                break
+            time.sleep(0.02)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    killed = _shard_stats(shards)
+    grid = parse_grid(tomllib.loads(KILL_GRID))
+    total = math.ceil(grid.size / 40)
+    assert 3 <= len(killed) < total, "the sweep was not killed mid-way"
+
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert f"{len(killed)} shards already finished, {total - len(killed)} computed now" \
+        in result.stdout
+    after = _shard_stats(shards)
+    assert all(after[name] == stat for name, stat in killed.items())  # not rewritten
+    assert len(after) == total and not list(shards.glob("*.tmp"))
+    table = read_sweep(out)
+    assert table.column("point").to_pylist() == list(range(grid.size))  # none lost/repeated
+    # and the resumed rows are those of an uninterrupted computation
+    some = np.arange(0, grid.size, 97)
+    direct = run_batch(grid.points()[some], first_point=0, model=grid.params.to_dict(),
+                       run=grid.settings.to_dict())
+    assert [table.column("outcome")[int(i)].as_py() for i in some] == list(direct["outcome"])
+    np.testing.assert_array_equal(table.column("n").to_numpy()[some], direct["n"])
+
+
+@pytest.fixture
+def loopback_cluster(tmp_path):
+    """A real Dask scheduler and two single-thread workers, each its own process."""
+    scheduler_file = tmp_path / "scheduler.json"
+    procs = [subprocess.Popen(
+        [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+         "--port", "0", "--no-dashboard", "--scheduler-file", str(scheduler_file)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)]
+    try:
+        deadline = time.monotonic() + 60
+        while not scheduler_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads(scheduler_file.read_text())["address"]
+        for _ in range(2):
+            procs.append(subprocess.Popen(
+                [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                 "--nworkers", "1", "--no-dashboard", "--host", "127.0.0.1"],
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
+        from distributed import Client
+
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(2, timeout=60)
+        yield address
+    finally:
+        for proc in reversed(procs):
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def test_sweep_through_an_existing_scheduler_with_two_workers(tmp_path, loopback_cluster):
+    from distributed import Client
+
+    out = tmp_path / "out"
+    grid = tmp_path / "grid.toml"
+    grid.write_text('speed = [1.1, 1.2, 1.3]\nvy0 = [0.7, 0.8]\nattack_deg = [80.0, 82.0]\n'
+                    'phi0 = [0.2]\nlp0 = [0.13, 0.15]\n')
+    assert main(["sweep", "--grid", str(grid), "--out", str(out), "--scheduler",
+                 loopback_cluster, "--batch", "3", "--no-progress"]) == 0
+    table = read_sweep(out)
+    assert table.column("point").to_pylist() == list(range(24))
+    direct = run_batch(parse_grid(SMALL).points(), first_point=0,
+                       model=ModelParams().to_dict(), run=RunSettings().to_dict())
+    assert table.column("outcome").to_pylist() == list(direct["outcome"])
+    np.testing.assert_array_equal(table.column("vx_mean").to_numpy(), direct["vx_mean"])
+    with Client(loopback_cluster) as client:
+        ran = client.run(lambda: "slipmj.sweep.batch" in sys.modules)
+    assert len(ran) == 2 and all(ran.values())  # both worker processes ran sweep tasks
