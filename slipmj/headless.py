@@ -1,0 +1,170 @@
+"""A run with its files: the MCAP log and the offscreen video (``simulate --log/--video``, demo).
+
+Order of work, so that bad input fails before a long run: check every output path (no
+overwrite without force), choose the GL backend and make the GL context (video), run, render
+the video from the states the run's callback kept, then write the log from the result.
+"""
+
+from __future__ import annotations
+
+import bisect
+import contextlib
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from slipmj.outputs import check_output_path
+from slipmj.params import GaitInit, ModelParams, ParameterError, RunSettings
+from slipmj.recording import DEFAULT_SCENE_DT, DEFAULT_STATE_DT, write_log
+from slipmj.recording.scene import PENDULUM_COLOR, PHASE_COLORS
+from slipmj.result import SimResult, Trajectory
+from slipmj.video import DEFAULT_FPS, DEFAULT_SIZE, FrameRecorder, add_connector, add_sphere
+
+EVERY_STEP = "step"  # log_dt value: log every physics step (MuJoCo engine)
+
+
+@dataclass(frozen=True)
+class VideoOptions:
+    """How to render: frame size (px), frame rate (1/s), slow-motion factor (1 = real time),
+    GL backend (None: $MUJOCO_GL, else egl), quality (auto, high, fast) and camera name."""
+
+    width: int = DEFAULT_SIZE[0]
+    height: int = DEFAULT_SIZE[1]
+    fps: float = DEFAULT_FPS
+    slowmo: float = 1.0
+    gl: str | None = None
+    quality: str = "auto"
+    camera: str = "track"
+
+
+@dataclass(frozen=True)
+class HeadlessRun:
+    """The run and what was written (None where not asked for)."""
+
+    result: SimResult
+    log: Path | None = None
+    video: Path | None = None
+    frames: int = 0
+    render_seconds: float = 0.0   # wall time rendering and encoding the video
+    gl_renderer: str = ""
+    quality: str = ""
+
+    @property
+    def render_fps(self) -> float | None:
+        """Frames rendered and encoded per second of wall time."""
+        return self.frames / self.render_seconds if self.render_seconds > 0 else None
+
+
+def gait_overlay(traj: Trajectory, model):
+    """Overlay for the slip_biped model: each leg coloured by its phase (stance, swinging front,
+    swinging hind; the palette of the Foxglove scene) and, for swinging legs, the virtual
+    pendulum as in the paper's Fig. 1: a dashed line from the hip at the pendulum angle, l_p
+    long, with a bob. Phases, l_p and the pendulum angle come from the run's trajectory sample
+    nearest the frame; positions from the rendered state itself."""
+    import mujoco
+
+    torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "torso")
+    feet = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"foot_{i}") for i in (0, 1)]
+    times = traj.t.tolist()
+    toward_camera = np.array([0.0, -0.04, 0.0])  # draw pendulums in front of the legs
+
+    def overlay(scene, model, data, t: float) -> None:
+        i = min(bisect.bisect_left(times, t), len(times) - 1)
+        if i > 0 and t - times[i - 1] < times[i] - t:
+            i -= 1
+        stance, front = int(traj.stance_leg[i]), int(traj.front_leg[i])
+        hip = data.xpos[torso].copy()
+        lp = float(traj.lp[i])
+        for leg in (0, 1):
+            phase = "stance" if leg == stance else "swing_front" if leg == front \
+                else "swing_hind"
+            add_connector(scene, start=hip, end=data.site_xpos[feet[leg]], radius=0.022,
+                          rgba=PHASE_COLORS[phase])
+            if phase == "stance":
+                continue
+            ref = traj.phi_ref[i, leg] if traj.phi_ref is not None else math.nan
+            phi = float(ref if math.isfinite(ref) else traj.phi[i, leg])
+            direction = np.array([-math.sin(phi), 0.0, -math.cos(phi)])
+            pivot = hip + toward_camera
+            for k in range(0, 10, 2):  # five dashes
+                add_connector(scene, start=pivot + direction * lp * k / 9,
+                              end=pivot + direction * lp * (k + 1) / 9, radius=0.008,
+                              rgba=PENDULUM_COLOR)
+            add_sphere(scene, center=pivot + direction * lp, radius=0.03, rgba=PENDULUM_COLOR)
+
+    return overlay
+
+
+def run_with_outputs(init: GaitInit, *, engine: str = "analytic",
+                     params: ModelParams | None = None, settings: RunSettings | None = None,
+                     log: str | Path | None = None, log_dt: float | str = DEFAULT_STATE_DT,
+                     scene_dt: float = DEFAULT_SCENE_DT, video: str | Path | None = None,
+                     video_options: VideoOptions | None = None, force: bool = False,
+                     progress: bool | None = None) -> HeadlessRun:
+    """Run one gait and write the MCAP log (``log``) and/or the MP4 video (``video``).
+
+    log_dt: state sample interval in s, or ``"step"`` for every physics step (MuJoCo only).
+    The video needs engine="mujoco" (it renders the MuJoCo model).
+    """
+    params = params or ModelParams()
+    settings = settings or RunSettings()
+    opts = video_options or VideoOptions()
+    for path in (log, video):
+        if path is not None:
+            check_output_path(path, force=force)
+    if log is not None and video is not None and Path(log).resolve() == Path(video).resolve():
+        raise ParameterError("--log and --video must be different files")
+    if video is not None and engine != "mujoco":
+        raise ParameterError(f"--video renders the MuJoCo model: use --engine mujoco "
+                             f"(got --engine {engine})")
+    if log_dt == EVERY_STEP and engine != "mujoco":
+        raise ParameterError("--log-dt step logs every physics step, which only the mujoco "
+                             "engine has; give the analytic engine an interval in s")
+    if log_dt != EVERY_STEP and not (isinstance(log_dt, (int, float)) and log_dt > 0):
+        raise ParameterError(f"log_dt must be > 0 s or 'step', got {log_dt!r}")
+
+    if engine != "mujoco":
+        from slipmj.api import simulate
+
+        result = simulate(init, engine=engine, params=params, settings=settings,
+                          sample_dt=log_dt if log is not None else None)
+        if log is not None:
+            write_log(result, log, force=force, state_dt=float(log_dt), scene_dt=scene_dt)
+        return HeadlessRun(result=result, log=None if log is None else Path(log))
+
+    recorder = None
+    if video is not None:
+        from slipmj.video import select_gl
+
+        select_gl(opts.gl)  # before mujoco is imported by the engine
+    from slipmj import mujoco_engine
+
+    model = mujoco_engine.build_model(params)
+    dt = float(model.opt.timestep)
+    sample_dt = dt if log_dt == EVERY_STEP else float(log_dt)
+    if video is not None:
+        recorder = FrameRecorder(video, model=model, width=opts.width, height=opts.height,
+                                 fps=opts.fps, slowmo=opts.slowmo, camera=opts.camera,
+                                 quality=opts.quality, force=force, progress=progress)
+        # the overlay reads phases and pendulums from samples at least as fine as the frames
+        sample_dt = min(sample_dt, max(dt, recorder.frame_dt / 2)) if log is None \
+            else sample_dt
+    with recorder if recorder is not None else contextlib.nullcontext():
+        result = mujoco_engine.run(init, params, settings,
+                                   sample_dt=sample_dt if (log or video) else None,
+                                   callback=recorder)
+        if recorder is not None:
+            recorder.overlay = gait_overlay(result.trajectory, recorder.model)
+            recorder.finish(result.end_t)
+    if log is not None:
+        write_log(result, log, force=force, state_dt=sample_dt, scene_dt=scene_dt,
+                  mjcf=mujoco_engine.model_xml(params))
+    return HeadlessRun(
+        result=result, log=None if log is None else Path(log),
+        video=None if video is None else Path(video),
+        frames=recorder.frames if recorder else 0,
+        render_seconds=recorder.render_seconds if recorder else 0.0,
+        gl_renderer=recorder.gl_renderer if recorder else "",
+        quality=recorder.quality if recorder else "")

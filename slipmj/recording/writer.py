@@ -1,0 +1,331 @@
+"""Writing a run to an MCAP log that Foxglove opens: state, events, steps, 3D scene, metadata.
+
+Channels (all JSON with a JSON schema; log time = simulated time in ns, never going back within
+a channel):
+
+- ``/slipmj/state`` (``slipmj.State``): every ``state_dt`` of simulated time: CoM position and
+  velocity; per leg angle, angular velocity, length, phase, hip torque, pendulum reference and
+  foot position; GRF, l_p and energy.
+- ``/slipmj/events`` (``slipmj.Event``): touchdown, takeoff, apex, and the outcome at the end.
+- ``/slipmj/steps`` (``slipmj.Step``): each step's record, logged when the step ends.
+- ``/scene`` (``foxglove.SceneUpdate``) and ``/tf`` (``foxglove.FrameTransforms``): the 3D
+  scene every ``scene_dt`` (see :mod:`slipmj.recording.scene`).
+
+Metadata ``slipmj.run`` holds the parameters, start state, engine and versions; ``slipmj.result``
+the outcome and periodicity; MuJoCo runs attach the compiled MJCF as ``model.xml``.
+
+The file is written as ``NAME.partial`` and renamed to NAME when the log is closed normally.
+Chunks are small and flushed to the OS at least every ``flush_interval`` seconds of wall time,
+so a run killed mid-way (even by SIGKILL) leaves a ``.partial`` whose messages up to shortly
+before the kill :func:`slipmj.recording.read_log` still reads.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import json
+import math
+import time
+from pathlib import Path
+from types import TracebackType
+from typing import IO, Any
+
+import numpy as np
+from mcap.writer import CompressionType, Writer
+
+from slipmj import outcomes
+from slipmj.mechanics import attack_to_leg_angle, start_state
+from slipmj.outputs import atomic_output
+from slipmj.params import GaitInit, ModelParams, ParameterError, RunSettings
+from slipmj.recording import scene, schemas
+from slipmj.result import SimResult, StepRecord, Trajectory
+
+STATE_TOPIC = "/slipmj/state"
+EVENT_TOPIC = "/slipmj/events"
+STEP_TOPIC = "/slipmj/steps"
+SCENE_TOPIC = "/scene"
+TF_TOPIC = "/tf"
+
+DEFAULT_STATE_DT = 1e-3   # s of simulated time between state samples
+DEFAULT_SCENE_DT = 1e-2   # s between 3D scene frames (100 per simulated second)
+FLUSH_INTERVAL = 0.25     # s of wall time between flushes to the OS
+CHUNK_SIZE = 256 * 1024   # bytes of uncompressed messages per chunk
+
+_CHANNELS = (  # (topic, schema name, schema)
+    (STATE_TOPIC, schemas.STATE_SCHEMA, schemas.state_schema),
+    (EVENT_TOPIC, schemas.EVENT_SCHEMA, schemas.event_schema),
+    (STEP_TOPIC, schemas.STEP_SCHEMA, schemas.step_schema),
+    (SCENE_TOPIC, schemas.SCENE_UPDATE_SCHEMA, schemas.scene_update_schema),
+    (TF_TOPIC, schemas.FRAME_TRANSFORMS_SCHEMA, schemas.frame_transforms_schema),
+)
+
+
+def to_ns(t: float) -> int:
+    """Simulated time in s to log time in ns."""
+    return round(t * 1e9)
+
+
+def _clean(value: float | None) -> float | None:
+    """JSON has no NaN: a value that did not happen (NaN) is logged as null."""
+    return None if value is None or value != value else value
+
+
+def _versions() -> dict[str, str]:
+    from slipmj import __version__
+
+    try:
+        mj = importlib.metadata.version("mujoco")
+    except importlib.metadata.PackageNotFoundError:
+        mj = "not installed"
+    return {"slipmj_version": __version__, "mujoco_version": mj}
+
+
+def start_state_dict(init: GaitInit, params: ModelParams) -> dict[str, float]:
+    """The touchdown start state of MODEL.md, as logged in the metadata."""
+    x, y, vx, vy = start_state(init.speed, init.vy0, init.attack_deg, params.rest_length)
+    return {"x": x, "y": y, "vx": vx, "vy": vy,
+            "stance_leg_angle": attack_to_leg_angle(init.attack_deg),
+            "swing_leg_angle": init.phi0, "swing_leg_rate": 0.0, "lp": init.lp0}
+
+
+class RunLog:
+    """An MCAP log being written; a context manager (``close()`` finishes the file).
+
+    Usage: ``with RunLog(path, ...) as log: log.write_result(result)``. On a normal exit the
+    summary and index are written and ``NAME.partial`` becomes NAME; if the block raises, the
+    summary is still written but the file keeps its ``.partial`` name.
+    """
+
+    def __init__(self, path: str | Path, *, engine: str, init: GaitInit, params: ModelParams,
+                 settings: RunSettings, state_dt: float = DEFAULT_STATE_DT,
+                 scene_dt: float = DEFAULT_SCENE_DT, mjcf: str | None = None,
+                 force: bool = False, flush_interval: float = FLUSH_INTERVAL,
+                 chunk_size: int = CHUNK_SIZE) -> None:
+        for name, value in (("state_dt", state_dt), ("scene_dt", scene_dt),
+                            ("flush_interval", flush_interval)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ParameterError(f"{name} must be > 0 s, got {value!r}")
+        self.path = Path(path)
+        self.engine, self.init, self.params, self.settings = engine, init, params, settings
+        self.state_dt, self.scene_dt = float(state_dt), float(scene_dt)
+        self._mjcf = mjcf
+        self._force = force
+        self._flush_interval = flush_interval
+        self._chunk_size = chunk_size
+        self._output = None
+        self._file: IO[bytes] | None = None
+        self._writer: Writer | None = None
+        self._channel: dict[str, int] = {}
+        self._last_ns: dict[str, int] = {}
+        self._sequence: dict[str, int] = {}
+        self._last_flush = 0.0
+        self._next_scene_ns = 0
+
+    # ---- lifecycle ------------------------------------------------------------------------
+
+    def __enter__(self) -> RunLog:
+        self._output = atomic_output(self.path, force=self._force, keep_partial=True)
+        tmp = self._output.__enter__()
+        self._file = open(tmp, "wb")  # closed in close()
+        from slipmj import __version__
+
+        self._writer = Writer(self._file, chunk_size=self._chunk_size,
+                              compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library=f"slipmj {__version__}")
+        for topic, name, make in _CHANNELS:
+            schema_id = self._writer.register_schema(
+                name=name, encoding=schemas.SCHEMA_ENCODING,
+                data=json.dumps(make()).encode())
+            self._channel[topic] = self._writer.register_channel(
+                topic=topic, message_encoding=schemas.MESSAGE_ENCODING, schema_id=schema_id)
+            self._sequence[topic] = 0
+        self._writer.add_metadata("slipmj.run", {
+            "engine": self.engine, **_versions(),
+            "params": json.dumps(self.params.to_dict()),
+            "init": json.dumps(self.init.to_dict()),
+            "settings": json.dumps(self.settings.to_dict()),
+            "start_state": json.dumps(start_state_dict(self.init, self.params)),
+            "state_dt": repr(self.state_dt), "scene_dt": repr(self.scene_dt),
+            "frame": "x forward, y up (Foxglove world: x, 0, y); angles from the downward "
+                     "vertical, + with the foot behind the CoM",
+        })
+        if self._mjcf is not None:
+            self._writer.add_attachment(create_time=0, log_time=0, name="model.xml",
+                                        media_type="application/xml",
+                                        data=self._mjcf.encode())
+        self._writer.flush()
+        self._last_flush = time.monotonic()
+        return self
+
+    def close(self, *, failed: bool = False) -> None:
+        """Write the summary and index; rename onto the target unless ``failed``."""
+        if self._writer is None:
+            return
+        writer, self._writer = self._writer, None
+        try:
+            writer.finish()
+        finally:
+            assert self._file is not None
+            self._file.close()
+        output, self._output = self._output, None
+        if failed:
+            output.__exit__(RuntimeError, RuntimeError("log not finished"), None)
+        else:
+            output.__exit__(None, None, None)
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close(failed=exc_type is not None)
+
+    # ---- messages -------------------------------------------------------------------------
+
+    def _emit(self, topic: str, t_ns: int, payload: dict[str, Any]) -> None:
+        if self._writer is None:
+            raise RuntimeError("the log is not open (use it as a context manager)")
+        if t_ns < self._last_ns.get(topic, 0):
+            raise ValueError(f"log time going back on {topic}: {t_ns} ns after "
+                             f"{self._last_ns[topic]} ns")
+        self._last_ns[topic] = t_ns
+        seq = self._sequence[topic] = self._sequence[topic] + 1
+        self._writer.add_message(self._channel[topic], log_time=t_ns, publish_time=t_ns,
+                                 sequence=seq, data=json.dumps(payload).encode())
+        now = time.monotonic()
+        if now - self._last_flush > self._flush_interval:
+            self._writer.flush()
+            self._last_flush = now
+
+    def write_ground(self, x_min: float, x_max: float) -> None:
+        """The static ground of the 3D scene, from x_min to x_max (m), at t = 0."""
+        self._emit(SCENE_TOPIC, 0, scene.ground_update(0, x_min, x_max))
+
+    def write_states(self, traj: Trajectory, *, pending: list[tuple[int, str, dict]] = ()
+                     ) -> None:
+        """Log every sample of ``traj`` (state, and the scene every scene_dt).
+
+        ``pending``: (t_ns, topic, payload) messages sorted by time, written in time order
+        among the states (so a log cut short holds the events up to the cut).
+        """
+        pending = list(pending)
+        k = 0
+        for t_ns, state, feet, phases, pend, lp in _state_rows(traj):
+            while k < len(pending) and pending[k][0] <= t_ns:
+                self._emit(pending[k][1], pending[k][0], pending[k][2])
+                k += 1
+            self._emit(STATE_TOPIC, t_ns, state)
+            if t_ns >= self._next_scene_ns:
+                com = (state["com"]["x"], state["com"]["y"])
+                self._emit(TF_TOPIC, t_ns, scene.frame_transforms(t_ns, com))
+                self._emit(SCENE_TOPIC, t_ns, scene.body_update(
+                    t_ns, com=com, feet=feet, phases=phases, pendulum_angles=pend, lp=lp))
+                while self._next_scene_ns <= t_ns:
+                    self._next_scene_ns += to_ns(self.scene_dt)
+        for t_ns, topic, payload in pending[k:]:
+            self._emit(topic, t_ns, payload)
+
+    def write_result(self, result: SimResult) -> None:
+        """Log a whole run: ground, states and scene (if the result has a trajectory), events
+        and steps in time order, then the result metadata."""
+        traj = result.trajectory
+        pending = sorted(_event_messages(result) + _step_messages(result),
+                         key=lambda m: m[0])
+        if traj is not None and len(traj.t):
+            self.write_ground(float(np.min(traj.com[:, 0])) - 2.0,
+                              float(np.max(traj.com[:, 0])) + 2.0)
+            self.write_states(traj, pending=pending)
+        else:
+            for t_ns, topic, payload in pending:
+                self._emit(topic, t_ns, payload)
+        self.write_result_metadata(result)
+
+    def write_result_metadata(self, result: SimResult) -> None:
+        assert self._writer is not None
+        self._writer.add_metadata("slipmj.result", {
+            "outcome": result.outcome, "end_t": repr(result.end_t),
+            "steps_completed": str(result.n_steps),
+            "energy_drift": repr(result.energy_drift),
+            "periodicity": json.dumps(result.periodicity.to_dict()),
+        })
+
+
+# ---- message payloads ---------------------------------------------------------------------
+
+def _state_rows(traj: Trajectory):
+    """Yield (t_ns, state message, feet, phases, pendulum angles, lp) per sample.
+
+    Arrays are turned into lists first: building dicts from Python floats is several times
+    faster than indexing numpy arrays element by element.
+    """
+    n = len(traj.t)
+    length = traj.leg_length
+    foot_x = (traj.com[:, :1] - length * np.sin(traj.phi)).tolist()
+    foot_y = (traj.com[:, 1:2] - length * np.cos(traj.phi)).tolist()
+    zeros = np.zeros((n, 2))
+    torque = (traj.hip_torque if traj.hip_torque is not None else zeros).tolist()
+    ref = (traj.phi_ref if traj.phi_ref is not None else np.full((n, 2), np.nan)).tolist()
+    grf = traj.grf.tolist() if traj.grf is not None else [[None, None]] * n
+    cols = (traj.t.tolist(), traj.com.tolist(), traj.com_vel.tolist(), traj.phi.tolist(),
+            traj.phidot.tolist(), length.tolist(), traj.stance_leg.tolist(),
+            traj.front_leg.tolist(), torque, ref, grf, traj.lp.tolist(), traj.energy.tolist(),
+            foot_x, foot_y)
+    for (t, com, vel, phi, w, ll, stance, front, tau, pref, f, lp, e, fx, fy) in zip(
+            *cols, strict=True):
+        phases = ["stance" if leg == stance else "swing_front" if leg == front
+                  else "swing_hind" for leg in (0, 1)]
+        legs = [{"angle": phi[i], "angular_velocity": w[i], "length": ll[i],
+                 "phase": phases[i], "phase_code": schemas.PHASES.index(phases[i]),
+                 "hip_torque": tau[i], "phi_ref": _clean(pref[i]),
+                 "foot_x": fx[i], "foot_y": fy[i]} for i in (0, 1)]
+        state = {"t": t, "com": {"x": com[0], "y": com[1]},
+                 "com_vel": {"x": vel[0], "y": vel[1]}, "stance_leg": stance,
+                 "front_leg": front, "leg_0": legs[0], "leg_1": legs[1],
+                 "grf": {"x": _clean(f[0]), "y": _clean(f[1])}, "lp": lp, "energy": e}
+        pend = [None if phases[i] == "stance" else
+                (pref[i] if pref[i] == pref[i] else phi[i]) for i in (0, 1)]
+        yield (to_ns(t), state, [(fx[0], fy[0]), (fx[1], fy[1])], phases, pend, lp)
+
+
+def _event(t: float, kind: str, step: int, leg: int | None, **values: Any):
+    return (to_ns(t), EVENT_TOPIC, {"t": t, "kind": kind, "step": step, "leg": leg,
+                                    "values": {k: _clean(v) if not isinstance(v, str) else v
+                                               for k, v in values.items()}})
+
+
+def _event_messages(result: SimResult) -> list[tuple[int, str, dict]]:
+    """Touchdown, takeoff and apex of every step, and the outcome at the end."""
+    events = []
+    for s in result.steps:
+        events.append(_event(s.td_t, "touchdown", s.index, s.leg, phi=s.td_phi,
+                             foot_x=s.td_foot_x))
+        if s.to_t is not None:
+            events.append(_event(s.to_t, "takeoff", s.index, s.leg, vx=s.to_vx, vy=s.to_vy,
+                                 phi=s.to_phi, phidot=s.to_phidot, lp=s.lp))
+        if s.apex_t is not None:
+            events.append(_event(s.apex_t, "apex", s.index, None, vx=s.apex_vx, y=s.apex_y))
+    if result.steps and result.steps[-1].next_td_t is not None:
+        last = result.steps[-1]
+        events.append(_event(last.next_td_t, "touchdown", last.index + 1, 1 - last.leg))
+    events.append(_event(result.end_t, "outcome", result.n_steps, None,
+                         outcome=result.outcome,
+                         description=outcomes.DESCRIPTIONS.get(result.outcome, ""),
+                         steps_completed=result.n_steps))
+    return events
+
+
+def step_message(step: StepRecord) -> dict[str, Any]:
+    return {k: _clean(v) if isinstance(v, float) else v for k, v in step.to_dict().items()}
+
+
+def _step_messages(result: SimResult) -> list[tuple[int, str, dict]]:
+    return [(to_ns(s.next_td_t if s.next_td_t is not None else result.end_t), STEP_TOPIC,
+             step_message(s)) for s in result.steps]
+
+
+def write_log(result: SimResult, path: str | Path, *, force: bool = False,
+              state_dt: float = DEFAULT_STATE_DT, scene_dt: float = DEFAULT_SCENE_DT,
+              mjcf: str | None = None) -> Path:
+    """Write a finished run (its trajectory sampled every ``state_dt``) to an MCAP file."""
+    with RunLog(path, engine=result.engine, init=result.init, params=result.params,
+                settings=result.settings, state_dt=state_dt, scene_dt=scene_dt, mjcf=mjcf,
+                force=force) as log:
+        log.write_result(result)
+    return Path(path)

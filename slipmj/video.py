@@ -1,0 +1,372 @@
+"""Offscreen MuJoCo video: ``mujoco.Renderer`` through EGL (or OSMesa, GLFW), H.264 via PyAV.
+
+The pipeline needs only a model and a per-physics-step callback: :class:`FrameRecorder` is
+called as ``recorder(model, data)`` after every physics step and keeps the state whenever the
+simulated time reaches the next frame time; it renders those states when the run is done.
+Frame k shows simulated time ``k / (fps * slowmo)``
+(real time for slowmo = 1; slowmo = 4 plays four times slower), one frame for each such time
+before the end of the run: a run of T seconds makes ``ceil(T * slowmo * fps)`` frames, a video
+``T * slowmo`` seconds long (to within a frame).
+
+MuJoCo picks its GL backend from ``MUJOCO_GL`` when it is first imported, so
+:func:`select_gl` must run before anything imports mujoco; slipmj defaults to ``egl`` unless
+the user set ``MUJOCO_GL``. Where no GL context can be made the error says which backends
+exist, and the video file is never created (frames go to a temporary file renamed at the end).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+
+from slipmj.outputs import atomic_output
+from slipmj.params import ParameterError
+
+GL_BACKENDS = ("egl", "osmesa", "glfw")
+DEFAULT_SIZE = (1280, 720)  # px, width x height
+DEFAULT_FPS = 60
+CODEC = "libx264"
+
+GL_HELP = ("choose a backend with the MUJOCO_GL environment variable (or --gl): egl (GPU or "
+           "Mesa EGL, headless), osmesa (software rendering, needs libOSMesa) or glfw (needs "
+           "a display)")
+
+
+class RenderError(ParameterError):
+    """Offscreen rendering is not possible with the chosen GL backend (fix: MUJOCO_GL).
+
+    A ParameterError, so the command line reports it without a traceback (exit code 2).
+    """
+
+
+def select_gl(backend: str | None = None) -> str:
+    """Set MUJOCO_GL for offscreen rendering; returns the backend in use.
+
+    backend None keeps the user's MUJOCO_GL, or picks ``egl`` when it is unset. Must run before
+    mujoco is imported (MuJoCo reads MUJOCO_GL once); if mujoco is already imported with
+    another backend, raises RenderError saying so.
+    """
+    chosen = (backend or os.environ.get("MUJOCO_GL") or "egl").strip().lower()
+    if chosen not in GL_BACKENDS:
+        raise RenderError(f"MUJOCO_GL must be one of {', '.join(GL_BACKENDS)}, "
+                          f"got {chosen!r}")
+    if "mujoco" in sys.modules:
+        current = os.environ.get("MUJOCO_GL", "").strip().lower() or "glfw"
+        if current != chosen:
+            raise RenderError(f"mujoco was already imported with MUJOCO_GL={current!r}; "
+                              f"set MUJOCO_GL={chosen} before starting Python")
+        return chosen
+    os.environ["MUJOCO_GL"] = chosen
+    if chosen in ("egl", "osmesa"):
+        os.environ["PYOPENGL_PLATFORM"] = chosen  # PyOpenGL must load the same platform
+    return chosen
+
+
+def _gl_failure(err: BaseException) -> RenderError:
+    backend = os.environ.get("MUJOCO_GL", "(unset)")
+    return RenderError(f"cannot create an OpenGL context for offscreen rendering with "
+                       f"MUJOCO_GL={backend} ({type(err).__name__}: {err}); {GL_HELP}")
+
+
+def import_mujoco(backend: str | None = None):
+    """``select_gl(backend)`` then import mujoco, turning a broken GL backend into a
+    RenderError (with MUJOCO_GL=osmesa and no libOSMesa, even ``import mujoco`` fails)."""
+    select_gl(backend)
+    try:
+        import mujoco
+    except Exception as err:  # PyOpenGL raises assorted errors here
+        raise _gl_failure(err) from None
+    return mujoco
+
+
+def check_video_options(*, width: int, height: int, fps: float, slowmo: float) -> None:
+    """Validate frame size (even, as H.264 4:2:0 needs), fps and slow-motion factor."""
+    for name, value in (("width", width), ("height", height)):
+        if not isinstance(value, int) or isinstance(value, bool) or not 16 <= value <= 8192 \
+                or value % 2:
+            raise ParameterError(f"video {name} must be an even number of pixels in "
+                                 f"[16, 8192], got {value!r}")
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 1 <= fps <= 1000):
+        raise ParameterError(f"fps must be in [1, 1000] frames/s, got {fps!r}")
+    if not (isinstance(slowmo, (int, float)) and math.isfinite(slowmo) and 0 < slowmo <= 1000):
+        raise ParameterError(f"slow-motion factor must be in (0, 1000], got {slowmo!r}")
+
+
+class VideoWriter:
+    """An H.264 MP4 being written with PyAV; a context manager.
+
+    ``write(frame)`` takes (height, width, 3) uint8 RGB arrays. The file appears under its name
+    only when closed after a normal exit; otherwise nothing is left behind.
+    """
+
+    def __init__(self, path: str | Path, *, width: int, height: int, fps: float,
+                 force: bool = False, crf: int = 20) -> None:
+        check_video_options(width=width, height=height, fps=fps, slowmo=1.0)
+        self.path = Path(path)
+        self.width, self.height, self.fps = width, height, fps
+        self._force = force
+        self._crf = crf
+        self._output = None
+        self._container = None
+        self._stream = None
+        self.frames = 0
+
+    def __enter__(self) -> VideoWriter:
+        import fractions
+
+        import av
+
+        self._output = atomic_output(self.path, force=self._force)
+        tmp = self._output.__enter__()
+        try:
+            self._container = av.open(str(tmp), mode="w", format="mp4")
+            rate = fractions.Fraction(self.fps).limit_denominator(1001)
+            self._stream = self._container.add_stream(
+                CODEC, rate=rate, options={"crf": str(self._crf), "preset": "veryfast"})
+            self._stream.width, self._stream.height = self.width, self.height
+            self._stream.pix_fmt = "yuv420p"
+        except BaseException as err:
+            self._abort(err)
+            raise
+        return self
+
+    def write(self, frame: np.ndarray) -> None:
+        import av
+
+        if frame.shape != (self.height, self.width, 3):
+            raise ValueError(f"frame must be ({self.height}, {self.width}, 3), "
+                             f"got {frame.shape}")
+        for packet in self._stream.encode(av.VideoFrame.from_ndarray(frame, format="rgb24")):
+            self._container.mux(packet)
+        self.frames += 1
+
+    def _abort(self, err: BaseException) -> None:
+        if self._container is not None:
+            try:
+                self._container.close()
+            except Exception:  # already failing; the temp file goes anyway
+                pass
+        self._container = None
+        output, self._output = self._output, None
+        if output is not None:
+            output.__exit__(type(err), err, None)
+
+    def close(self) -> None:
+        """Flush the encoder, finish the MP4 and move it into place."""
+        if self._container is None:
+            return
+        try:
+            for packet in self._stream.encode():
+                self._container.mux(packet)
+            self._container.close()
+        except BaseException as err:
+            self._abort(err)
+            raise
+        self._container = None
+        output, self._output = self._output, None
+        output.__exit__(None, None, None)
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        if exc is not None:
+            self._abort(exc)
+        else:
+            self.close()
+
+
+# An overlay adds visual-only geoms to the scene of each frame: (scene, model, data, t) with t
+# the frame's simulated time in s.
+Overlay = Callable[[Any, Any, Any, float], None]
+
+
+def add_connector(scene, *, start: np.ndarray, end: np.ndarray, radius: float,
+                  rgba: tuple[float, float, float, float]) -> None:
+    """Append a capsule between two world points (m) to ``scene`` (visual only)."""
+    import mujoco
+
+    if scene.ngeom >= scene.maxgeom:
+        return
+    geom = scene.geoms[scene.ngeom]
+    capsule = mujoco.mjtGeom.mjGEOM_CAPSULE
+    mujoco.mjv_initGeom(geom, capsule, np.zeros(3), np.zeros(3), np.eye(3).ravel(),
+                        np.asarray(rgba, dtype=np.float32))
+    mujoco.mjv_connector(geom, capsule, radius, np.asarray(start, float),
+                         np.asarray(end, float))
+    geom.category = mujoco.mjtCatBit.mjCAT_DECOR
+    scene.ngeom += 1
+
+
+def add_sphere(scene, *, center: np.ndarray, radius: float,
+               rgba: tuple[float, float, float, float]) -> None:
+    """Append a sphere at ``center`` (world, m) to ``scene`` (visual only)."""
+    import mujoco
+
+    if scene.ngeom >= scene.maxgeom:
+        return
+    geom = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_SPHERE, np.full(3, radius),
+                        np.asarray(center, float), np.eye(3).ravel(),
+                        np.asarray(rgba, dtype=np.float32))
+    geom.category = mujoco.mjtCatBit.mjCAT_DECOR
+    scene.ngeom += 1
+
+
+QUALITIES = ("auto", "high", "fast")
+_SOFTWARE_GL = ("llvmpipe", "softpipe", "swrast", "software")
+
+
+class FrameRecorder:
+    """Records a MuJoCo run from its per-physics-step callback and renders it to MP4.
+
+    Use as a context manager. ``recorder(model, data)`` after every physics step keeps the
+    state (qpos) whenever ``data.time`` reaches the next frame time (to within half a step):
+    frame k shows simulated time ``k / (fps * slowmo)``. ``finish(end_t)`` renders the kept
+    states, up to but excluding ``end_t``, with ``camera`` (name or id; -1 the free camera)
+    and ``overlay``, encodes them, and moves the MP4 into place. Rendering after the run (from
+    the exact states of the frame times) lets the overlay use what the run returns (phases,
+    pendulums) and keeps GL work out of the physics loop; the GL context is made on entry (the
+    model given here, or that of the first call), so a missing GL fails before a long run.
+
+    quality: "high" renders shadows and 4x multisampling; "fast" neither (many times faster on
+    a software renderer); "auto" is "fast" on software GL (Mesa llvmpipe), else "high".
+    """
+
+    def __init__(self, path: str | Path, *, model=None, width: int = DEFAULT_SIZE[0],
+                 height: int = DEFAULT_SIZE[1], fps: float = DEFAULT_FPS,
+                 slowmo: float = 1.0, camera: str | int = -1, overlay: Overlay | None = None,
+                 quality: str = "auto", force: bool = False, progress: bool | None = None,
+                 ) -> None:
+        check_video_options(width=width, height=height, fps=fps, slowmo=slowmo)
+        if quality not in QUALITIES:
+            raise ParameterError(f"video quality must be one of {', '.join(QUALITIES)}, "
+                                 f"got {quality!r}")
+        self.path = Path(path)
+        self.width, self.height, self.fps, self.slowmo = width, height, fps, slowmo
+        self.camera = camera
+        self.overlay = overlay
+        self.quality = quality
+        self.gl_renderer = ""      # the OpenGL renderer string, once known
+        self.render_seconds = 0.0  # wall time spent rendering and encoding
+        self._model = model
+        self._force = force
+        self._progress = progress
+        self._mujoco = None
+        self._renderer = None
+        self._video: VideoWriter | None = None
+        self._states: list[tuple[float, np.ndarray]] = []  # (frame time, qpos)
+        self._next_frame = 0
+
+    @property
+    def frame_dt(self) -> float:
+        """Simulated time between frames, s."""
+        return 1.0 / (self.fps * self.slowmo)
+
+    @property
+    def model(self):
+        """The model being rendered (None until the first call if none was given)."""
+        return self._model
+
+    @property
+    def frames(self) -> int:
+        """Frames recorded so far (finish() drops one that is not before the end)."""
+        return len(self._states)
+
+    def __enter__(self) -> FrameRecorder:
+        self._mujoco = import_mujoco()  # MUJOCO_GL as selected (or egl)
+        if self._model is not None:
+            self._open_renderer(self._model)
+        try:
+            self._video = VideoWriter(self.path, width=self.width, height=self.height,
+                                      fps=self.fps, force=self._force).__enter__()
+        except BaseException:
+            self._close_renderer()
+            raise
+        return self
+
+    def _open_renderer(self, model) -> None:
+        mujoco = self._mujoco
+        vis = model.vis
+        vis.global_.offwidth = max(vis.global_.offwidth, self.width)  # the buffer must fit
+        vis.global_.offheight = max(vis.global_.offheight, self.height)
+        if self.quality == "fast":
+            vis.quality.offsamples = 0
+        try:
+            self._renderer = mujoco.Renderer(model, self.height, self.width)
+            self._renderer.render()  # makes the context current: now it can be asked about
+            from OpenGL import GL
+
+            self.gl_renderer = GL.glGetString(GL.GL_RENDERER).decode(errors="replace")
+            if self.quality == "auto":
+                software = any(w in self.gl_renderer.lower() for w in _SOFTWARE_GL)
+                self.quality = "fast" if software else "high"
+                if software:  # multisampling is fixed when the context is made: remake it
+                    self._renderer.close()
+                    vis.quality.offsamples = 0
+                    self._renderer = mujoco.Renderer(model, self.height, self.width)
+        except Exception as err:  # GL context creation fails in many ways
+            self._close_renderer()
+            raise _gl_failure(err) from None
+        self._model = model
+
+    def __call__(self, model, data) -> None:
+        next_t = self._next_frame * self.frame_dt
+        if data.time < next_t - 0.5 * model.opt.timestep:
+            return
+        if self._model is None:
+            self._open_renderer(model)
+        self._states.append((next_t, data.qpos.copy()))
+        # one frame per frame time; skip times that a long physics step jumped over
+        self._next_frame = max(self._next_frame + 1,
+                               math.floor(data.time / self.frame_dt + 0.5) + 1)
+
+    def finish(self, end_t: float) -> Path:
+        """Render and encode the frames before ``end_t`` (s); move the MP4 into place."""
+        import time
+
+        from tqdm import tqdm
+
+        mujoco = self._mujoco
+        states = [(t, q) for t, q in self._states if t < end_t - 1e-9]
+        started = time.perf_counter()
+        if states:
+            data = mujoco.MjData(self._model)
+            shadow = mujoco.mjtRndFlag.mjRND_SHADOW
+            for t, qpos in tqdm(states, unit="frame", desc=f"render {self.path.name}",
+                                disable=None if self._progress is None else not self._progress,
+                                leave=False):
+                data.qpos[:] = qpos
+                data.time = t
+                mujoco.mj_forward(self._model, data)
+                self._renderer.update_scene(data, camera=self.camera)
+                if self.quality == "fast":
+                    self._renderer.scene.flags[shadow] = 0
+                if self.overlay is not None:
+                    self.overlay(self._renderer.scene, self._model, data, t)
+                self._video.write(self._renderer.render())
+        self._states = states
+        self._close_renderer()
+        video, self._video = self._video, None
+        video.close()
+        self.render_seconds = time.perf_counter() - started
+        return self.path
+
+    def _close_renderer(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self._close_renderer()
+        if self._video is not None:
+            video, self._video = self._video, None
+            if exc is None:
+                exc = RuntimeError("the recorder was closed without finish(end_t)")
+            video.__exit__(type(exc), exc, None)
