@@ -1,0 +1,25 @@
+"""The MuJoCo embodiment of the paper's model: the MJCF in ``models/``, a swing-leg controller
+built on :mod:`slipmj.control`, and a runner whose results match the analytic engine's.
+
+``run(init, params, settings, *, sample_dt=None, callback=None) -> SimResult`` is what
+``slipmj.simulate(..., engine="mujoco")`` calls; ``build_model(params)`` and
+``model_xml(params)`` give the compiled model and its MJCF.
+
+Layers: :mod:`.model` (the MJCF with ModelParams written in, element ids looked up once by
+name), :mod:`.readouts` (model quantities from the simulated state), :mod:`.controller` (the
+swing-leg control law, eq. 1/4/5, contact gating), :mod:`.runner` (time steps and events).
+
+Element names (models/README.md has the full list): body ``torso`` with slide joints ``x``
+(forward) and ``z`` (up: the paper's y) and the camera ``track`` (follows the body); per leg
+i in {0, 1}: body ``leg_i`` on hinge ``hip_i``, body ``foot_i`` on the spring slide ``spring_i``
+(its coordinate is the compression, 0 at rest length), collision geom ``foot_i`` (a 1 mm sphere;
+its centre is the model's point foot), visual geoms ``thigh_i``, ``shank_i``, ``foot_i_visual``,
+site and touch sensor ``foot_i``, position actuator ``hip_i`` (actuator group i). The floor geom
+is ``floor``; a fixed camera ``side``.
+"""
+
+from slipmj.mujoco_engine.model import build_model, model_spec, model_xml
+from slipmj.mujoco_engine.runner import MujocoWarningError, check_warnings, run
+
+__all__ = ["MujocoWarningError", "build_model", "check_warnings", "model_spec", "model_xml",
+           "run"]

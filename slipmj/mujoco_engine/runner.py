@@ -1,0 +1,305 @@
+"""The runner: owns the physics steps and the events of MODEL.md, and assembles the result.
+
+Every physics step it hands the controller's ctrl to MuJoCo, steps, and evaluates the guards of
+the current phase on the new state (readouts of :mod:`slipmj.mujoco_engine.readouts`):
+
+- stance: takeoff when the stance spring's compression s crosses from > 0 to <= 0 (the spring is
+  back at rest length, so its force, and the vertical ground reaction, is zero); fall when the
+  CoM height z reaches 0; a stance timeout.
+- flight: apex when vz crosses from > 0 to <= 0; touchdown when the front foot, contact enabled,
+  crosses z = 0 from above; no_touchdown when the CoM reaches the ground.
+
+An event is placed within its physics step by linear interpolation of its guard between the two
+step ends (theta = g0 / (g0 - g1)), and the state at the event is interpolated linearly with the
+same theta: the error of that is second order in the 1e-4 s step (below 1e-8 m and 1e-6 m/s).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from slipmj import outcomes
+from slipmj.analysis import make_result
+from slipmj.analytic import RECORD_COLUMNS
+from slipmj.analytic import engine as rec_layout
+from slipmj.control import takeoff_map
+from slipmj.mechanics import attack_to_leg_angle, start_state
+from slipmj.mujoco_engine.controller import REF_PHI, SwingLegController
+from slipmj.mujoco_engine.model import ModelIds, build_model
+from slipmj.mujoco_engine.readouts import (
+    body_energy,
+    foot_height,
+    foot_position,
+    ground_reaction,
+    leg_length,
+)
+from slipmj.params import GaitInit, ModelParams, ParameterError, RunSettings
+from slipmj.result import SimResult, Trajectory, step_records_from_array
+
+# The energy drift is evaluated every ENERGY_STRIDE physics steps (1 ms) and at every event.
+ENERGY_STRIDE = 10
+
+Callback = Callable[[mujoco.MjModel, mujoco.MjData], None]
+
+
+class MujocoWarningError(RuntimeError):
+    """MuJoCo raised a warning during a run (the run is then not to be trusted)."""
+
+
+def check_warnings(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """Raise :class:`MujocoWarningError` if MuJoCo has recorded any warning in ``data``."""
+    counts = data.warning.number
+    if not counts.any():
+        return
+    names = {int(getattr(mujoco.mjtWarning, n)): n for n in dir(mujoco.mjtWarning)
+             if n.startswith("mjWARN_")}
+    raised = [(names.get(i, str(i)), int(counts[i]), int(data.warning.lastinfo[i]))
+              for i in np.nonzero(counts)[0]]
+    if raised:
+        text = ", ".join(f"{name} (x{count}, last info {info})" for name, count, info in raised)
+        raise MujocoWarningError(f"MuJoCo warning(s) at t = {data.time:.6f} s: {text}")
+
+
+def sample_stride(model: mujoco.MjModel, sample_dt: float) -> int:
+    """sample_dt as a whole number of physics steps (at least one)."""
+    dt = float(model.opt.timestep)
+    stride = round(sample_dt / dt)
+    if not (isinstance(sample_dt, (int, float)) and math.isfinite(sample_dt)) or stride < 1:
+        raise ParameterError(
+            f"sample_dt must be >= the physics timestep {dt:g} s (it is rounded to a whole "
+            f"number of steps), got {sample_dt!r}")
+    return stride
+
+
+def _lerp(a: list[float], b: list[float], theta: float) -> list[float]:
+    return [x + theta * (y - x) for x, y in zip(a, b, strict=True)]
+
+
+class _Samples:
+    """Uniform samples of the run (every ``stride`` physics steps), for the Trajectory."""
+
+    def __init__(self) -> None:
+        self.rows: list[tuple] = []
+
+    def add(self, t: float, q: list[float], v: list[float], ids: ModelIds, params: ModelParams,
+            stance: int, front: int, lp: float, phi_ref: np.ndarray, torque: np.ndarray,
+            grf: np.ndarray) -> None:
+        l0 = params.rest_length
+        foot_x = foot_position(q, ids, stance, l0)[0] if stance >= 0 else math.nan
+        ref = phi_ref.copy()
+        if stance >= 0:
+            ref[stance] = math.nan
+        self.rows.append((
+            t, (q[ids.qpos_x], q[ids.qpos_z]), (v[ids.qvel_x], v[ids.qvel_z]),
+            tuple(q[i] for i in ids.qpos_hip), tuple(v[i] for i in ids.qvel_hip), lp, stance,
+            front, foot_x, tuple(leg_length(q, ids, leg, l0) for leg in (0, 1)),
+            body_energy(q, v, ids, params, stance), ref, torque.copy(), grf))
+
+    def trajectory(self) -> Trajectory:
+        cols = list(zip(*self.rows, strict=True))
+        arr = [np.array(c, dtype=float) for c in cols]
+        return Trajectory(
+            t=arr[0], com=arr[1], com_vel=arr[2], phi=arr[3], phidot=arr[4], lp=arr[5],
+            stance_leg=arr[6].astype(int), front_leg=arr[7].astype(int), stance_foot_x=arr[8],
+            leg_length=arr[9], energy=arr[10], phi_ref=arr[11], hip_torque=arr[12], grf=arr[13])
+
+
+def run(init: GaitInit, params: ModelParams | None = None, settings: RunSettings | None = None,
+        *, sample_dt: float | None = None, callback: Callback | None = None) -> SimResult:
+    """Run the gait from ``init`` in MuJoCo; the result is built like the analytic engine's.
+
+    sample_dt: if given (s; rounded to a whole number of physics steps, at least one), the result
+        carries a Trajectory with phi_ref (NaN for the stance leg), hip_torque (N m) and grf (N).
+    callback(model, data): called after every physics step (as after ``mj_step``: data's state
+        is the new one, its kinematics and forces those computed at the start of the step).
+    Raises MujocoWarningError if MuJoCo warns; early ends are outcomes, as for the analytic
+    engine.
+    """
+    params = params or ModelParams()
+    settings = settings or RunSettings()
+    if not isinstance(init, GaitInit):
+        raise ParameterError(f"init must be a slipmj.GaitInit, got {type(init).__name__}")
+    model = build_model(params)
+    return _Run(model, params, init, settings, sample_dt, callback).result()
+
+
+class _Run:
+    """One run: the step loop with its events (see the module docstring)."""
+
+    def __init__(self, model: mujoco.MjModel, params: ModelParams, init: GaitInit,
+                 settings: RunSettings, sample_dt: float | None, callback: Callback | None):
+        self.model, self.params, self.init, self.settings = model, params, init, settings
+        self.stride = sample_stride(model, sample_dt) if sample_dt is not None else 0
+        self.callback = callback
+        self.ids = ModelIds.of(model)
+        self.data = mujoco.MjData(model)
+        self.control = SwingLegController(model, self.ids, params, init)
+        self.rec = np.full((settings.steps + 1, rec_layout.N_REC), np.nan)
+        self.samples = _Samples() if self.stride else None
+
+    # ---- start: a touchdown (MODEL.md) -----------------------------------------------------
+
+    def _start(self) -> None:
+        ids, d, p, init = self.ids, self.data, self.params, self.init
+        l0 = p.rest_length
+        x, y, vx, vy = start_state(init.speed, init.vy0, init.attack_deg, l0)
+        phi_td = attack_to_leg_angle(init.attack_deg)
+        # The stance foot starts at rest on the ground at x = 0: the leg's angle rate and the
+        # spring's compression rate are those of the foot-to-CoM vector.
+        _, w_td = takeoff_map(x, y, vx, vy)
+        d.qpos[ids.qpos_x], d.qpos[ids.qpos_z] = x, y
+        d.qvel[ids.qvel_x], d.qvel[ids.qvel_z] = vx, vy
+        d.qpos[ids.qpos_hip[0]], d.qvel[ids.qvel_hip[0]] = phi_td, w_td
+        d.qvel[ids.qvel_spring[0]] = -(x * vx + y * vy) / l0
+        d.qpos[ids.qpos_hip[1]] = init.phi0
+        self.control.restart(np.array([phi_td, init.phi0]), np.array([w_td, 0.0]), 0.0)
+        self.control.set_stance(0)
+        self.control.set_foot_contact(0, True)
+        self.control.set_foot_contact(1, False)
+        r = self.rec[0]
+        r[rec_layout.REC_TD_T], r[rec_layout.REC_TD_PHI] = 0.0, phi_td
+        r[rec_layout.REC_TD_FOOT_X], r[rec_layout.REC_LEG] = 0.0, 0.0
+
+    # ---- the loop --------------------------------------------------------------------------
+
+    def result(self) -> SimResult:
+        m, d, ids, p, st = self.model, self.data, self.ids, self.params, self.settings
+        c = self.control
+        rec = self.rec
+        lay = rec_layout
+        l0 = p.rest_length
+        dt = float(m.opt.timestep)
+        self._start()
+        qpos, qvel, ctrl = d.qpos, d.qvel, d.ctrl
+        a0, a1 = ids.hip_actuator
+        iz, ivz, ivx, ix = ids.qpos_z, ids.qvel_z, ids.qvel_x, ids.qpos_x
+        step, callback, stride, samples = mujoco.mj_step, self.callback, self.stride, self.samples
+
+        q0, v0 = qpos.tolist(), qvel.tolist()
+        stance, front, row = 0, 1, 0
+        n = 0      # physics steps taken
+        k = 0      # physics steps since the reference restart
+        td_t = 0.0
+        clear = apex_done = False
+        e0 = body_energy(q0, v0, ids, p, stance)
+        drift = 0.0
+        outcome = -1
+        end_t = 0.0
+        xr, y = q0[ix], q0[iz]
+        if xr * v0[ivx] + y * v0[ivz] >= 0.0:
+            outcome = outcomes.NO_COMPRESSION
+
+        while outcome < 0:
+            ctrl[a0], ctrl[a1] = c.ctrl(k)
+            step(m, d)
+            if callback is not None:
+                callback(m, d)
+            if samples is not None and n % stride == 0:
+                samples.add(n * dt, q0, v0, ids, p, stance, front, c.lp,
+                            c._table[k - c._k0, REF_PHI:REF_PHI + 2], d.actuator_force,
+                            ground_reaction(m, d, ids))
+            n += 1
+            k += 1
+            q1, v1 = qpos.tolist(), qvel.tolist()
+            t1 = n * dt
+            if n % ENERGY_STRIDE == 0:
+                drift = max(drift, abs(body_energy(q1, v1, ids, p, stance) - e0) / e0)
+
+            event, theta = "", 2.0
+            if stance >= 0:
+                s0, s1 = q0[ids.qpos_spring[stance]], q1[ids.qpos_spring[stance]]
+                if s0 > 0.0 and s1 <= 0.0:
+                    event, theta = "takeoff", s0 / (s0 - s1)
+                if q1[iz] <= 0.0:
+                    th = q0[iz] / (q0[iz] - q1[iz])
+                    if th < theta:
+                        event, theta = "fall", th
+                if not event and t1 - td_t > st.stance_timeout:
+                    event, theta = "stance_timeout", 1.0
+            else:
+                h0, h1 = foot_height(q0, ids, front, l0), foot_height(q1, ids, front, l0)
+                if not apex_done and v0[ivz] > 0.0 and v1[ivz] <= 0.0:
+                    event, theta = "apex", v0[ivz] / (v0[ivz] - v1[ivz])
+                if clear and h0 > 0.0 and h1 <= 0.0:
+                    th = h0 / (h0 - h1)
+                    if th < theta:
+                        event, theta = "touchdown", th
+                if q1[iz] <= 0.0:
+                    th = q0[iz] / (q0[iz] - q1[iz])
+                    if th < theta:
+                        event, theta = "no_touchdown", th
+                if not clear and h1 > 0.0:  # a foot that swung below ground is back above it
+                    clear = True
+                    c.set_foot_contact(front, True)
+
+            if event:
+                check_warnings(m, d)
+                te = (n - 1 + theta) * dt
+                qe, ve = _lerp(q0, q1, theta), _lerp(v0, v1, theta)
+                end_t = te
+                drift = max(drift, abs(body_energy(qe, ve, ids, p, stance) - e0) / e0)
+                if event == "takeoff":
+                    fx, fz = foot_position(qe, ids, stance, l0)
+                    vx, vy = ve[ivx], ve[ivz]
+                    phi_to, w_to, lp = c.takeoff(qe[ix] - fx, qe[iz] - fz, vx, vy)
+                    r = rec[row]
+                    r[lay.REC_TO_T], r[lay.REC_TO_VX], r[lay.REC_TO_VY] = te, vx, vy
+                    r[lay.REC_TO_PHI], r[lay.REC_TO_PHIDOT] = phi_to, w_to
+                    if vy <= 0.0:
+                        outcome = outcomes.NO_APEX
+                        break
+                    r[lay.REC_LP] = lp
+                    phi, phidot = c.pendulums(k - 1, theta)  # the front leg's, at te
+                    phi[stance], phidot[stance] = phi_to, w_to
+                    c.restart(phi, phidot, (1.0 - theta) * dt)
+                    k = 0
+                    c.set_foot_contact(stance, False)
+                    front, stance = 1 - stance, -1
+                    c.set_stance(-1)
+                    clear = foot_height(q1, ids, front, l0) > 0.0
+                    c.set_foot_contact(front, clear)
+                    apex_done = False
+                elif event == "apex":
+                    apex_done = True
+                    r = rec[row]
+                    r[lay.REC_APEX_T], r[lay.REC_APEX_VX], r[lay.REC_APEX_Y] = (
+                        te, ve[ivx], qe[iz])
+                    if ve[ivx] <= 0.0:
+                        outcome = outcomes.BACKWARD
+                elif event == "touchdown":
+                    row += 1
+                    stance, front = front, 1 - front
+                    fx, _ = foot_position(qe, ids, stance, l0)
+                    r = rec[row]
+                    r[lay.REC_TD_T], r[lay.REC_TD_PHI] = te, qe[ids.qpos_hip[stance]]
+                    r[lay.REC_TD_FOOT_X], r[lay.REC_LEG] = fx, float(stance)
+                    td_t = te
+                    c.set_stance(stance)
+                    if row == st.steps:
+                        outcome = outcomes.COMPLETED
+                    elif (qe[ix] - fx) * ve[ivx] + qe[iz] * ve[ivz] >= 0.0:
+                        outcome = outcomes.NO_COMPRESSION
+                elif event == "fall":
+                    outcome = outcomes.FALL
+                elif event == "no_touchdown":
+                    outcome = outcomes.NO_TOUCHDOWN
+                elif event == "stance_timeout":
+                    outcome = outcomes.STANCE_TIMEOUT
+            q0, v0 = q1, v1
+
+        check_warnings(m, d)
+        trajectory = None
+        if samples is not None:
+            samples.add(n * dt, q0, v0, ids, p, stance, front, c.lp,
+                        np.full(2, math.nan) if k - c._k0 < 0 else
+                        c._table[k - c._k0, REF_PHI:REF_PHI + 2], d.actuator_force,
+                        ground_reaction(m, d, ids))
+            trajectory = samples.trajectory()
+        return make_result(
+            engine="mujoco", params=p, init=self.init, settings=st,
+            outcome=outcomes.name(outcome), steps=step_records_from_array(rec, RECORD_COLUMNS),
+            end_t=end_t, energy_drift=drift, trajectory=trajectory)
