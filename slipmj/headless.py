@@ -136,9 +136,9 @@ def run_with_outputs(init: GaitInit, *, engine: str = "analytic",
 
     recorder = None
     if video is not None:
-        from slipmj.video import select_gl
+        from slipmj.video import import_mujoco
 
-        select_gl(opts.gl)  # before mujoco is imported by the engine
+        import_mujoco(opts.gl)  # select MUJOCO_GL before the engine imports mujoco
     from slipmj import mujoco_engine
 
     model = mujoco_engine.build_model(params)

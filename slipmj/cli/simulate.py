@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 
 from slipmj.api import ENGINES, simulate
 from slipmj.cli.common import add_gait_options, settings_from_args
@@ -17,17 +18,94 @@ def add_parser(sub) -> argparse.ArgumentParser:
     add_gait_options(p)
     p.add_argument("--engine", choices=ENGINES, default="analytic")
     p.add_argument("--json", action="store_true", help="print the full result as JSON")
+    add_output_options(p)
     return p
+
+
+def add_output_options(p: argparse.ArgumentParser, *, paths: bool = True) -> None:
+    """--log/--video (if ``paths``), their settings, and --force (issue 4)."""
+    from slipmj.recording import DEFAULT_SCENE_DT, DEFAULT_STATE_DT
+    from slipmj.video import DEFAULT_FPS, DEFAULT_SIZE, GL_BACKENDS, QUALITIES
+
+    out = p.add_argument_group("logs and videos")
+    if paths:
+        out.add_argument("--log", metavar="RUN.mcap",
+                         help="write an MCAP log (opens in Foxglove; `slipmj inspect` reads it)")
+        out.add_argument("--video", metavar="RUN.mp4",
+                         help="render an H.264 video offscreen (needs --engine mujoco)")
+    out.add_argument("--log-dt", default=str(DEFAULT_STATE_DT), metavar="S|step",
+                     help=f"state logging interval in s of simulated time (default "
+                          f"{DEFAULT_STATE_DT:g}), or 'step' for every physics step (mujoco)")
+    out.add_argument("--scene-dt", type=float, default=DEFAULT_SCENE_DT, metavar="S",
+                     help=f"3D scene interval in the log, s (default {DEFAULT_SCENE_DT:g})")
+    out.add_argument("--size", default=f"{DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}", metavar="WxH",
+                     help="video frame size in pixels (default %(default)s)")
+    out.add_argument("--fps", type=float, default=DEFAULT_FPS,
+                     help="video frames per second (default %(default)s)")
+    out.add_argument("--slowmo", type=float, default=1.0, metavar="FACTOR",
+                     help="slow-motion factor: 1 = real time (default), 4 = four times slower")
+    out.add_argument("--gl", choices=GL_BACKENDS, default=None,
+                     help="OpenGL backend for offscreen rendering (default: $MUJOCO_GL, else "
+                          "egl)")
+    out.add_argument("--quality", choices=QUALITIES, default="auto",
+                     help="video quality: high (shadows, multisampling), fast, or auto (fast "
+                          "on a software renderer; default)")
+    out.add_argument("--force", action="store_true", help="overwrite existing output files")
+
+
+def output_settings(args: argparse.Namespace):
+    """(log_dt, VideoOptions) from the options of add_output_options."""
+    from slipmj.headless import EVERY_STEP, VideoOptions
+    from slipmj.params import ParameterError
+
+    log_dt: float | str = args.log_dt
+    if log_dt != EVERY_STEP:
+        try:
+            log_dt = float(log_dt)
+        except ValueError:
+            raise ParameterError(f"--log-dt must be > 0 s or 'step', got {args.log_dt!r}") \
+                from None
+    try:
+        width, height = (int(v) for v in args.size.lower().split("x"))
+    except ValueError:
+        raise ParameterError(f"--size must be WIDTHxHEIGHT in pixels (e.g. 1280x720), got "
+                             f"{args.size!r}") from None
+    return log_dt, VideoOptions(width=width, height=height, fps=args.fps, slowmo=args.slowmo,
+                                gl=args.gl, quality=args.quality)
 
 
 def run(args: argparse.Namespace) -> int:
     init, params, settings = settings_from_args(args)
-    result = simulate(init, engine=args.engine, params=params, settings=settings)
+    if args.log or args.video:
+        from slipmj.headless import run_with_outputs
+
+        log_dt, video_options = output_settings(args)
+        done = run_with_outputs(init, engine=args.engine, params=params, settings=settings,
+                                log=args.log, log_dt=log_dt, scene_dt=args.scene_dt,
+                                video=args.video, video_options=video_options,
+                                force=args.force)
+        result = done.result
+    else:
+        result = simulate(init, engine=args.engine, params=params, settings=settings)
     if args.json:
         print(json.dumps(result.to_dict(), indent=2))
     else:
         print(summary_text(result))
+    if args.log or args.video:
+        print(outputs_text(done), file=sys.stderr if args.json else sys.stdout)
     return 0
+
+
+def outputs_text(done) -> str:
+    """Where the log and video went (and the render speed)."""
+    lines = []
+    if done.log is not None:
+        lines.append(f"log: {done.log} (open in Foxglove; summary: slipmj inspect {done.log})")
+    if done.video is not None:
+        speed = f", {done.render_fps:.1f} frames/s" if done.render_fps else ""
+        lines.append(f"video: {done.video} ({done.frames} frames, {done.quality} quality on "
+                     f"{done.gl_renderer or 'unknown GL'}{speed})")
+    return "\n".join(lines)
 
 
 def _fmt(value: float | None, spec: str) -> str:
