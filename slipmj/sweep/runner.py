@@ -59,6 +59,20 @@ def local_worker_count() -> int:
         return os.cpu_count() or 1
 
 
+def warm_engine_cache() -> None:
+    """Run one short gait here so that numba's on-disk cache of the engine is current.
+
+    Local workers then load the compiled engine from disk instead of each compiling it at
+    once (after an install or an engine change, that is ~15 s of CPU per worker, all at the
+    same time); with a fresh cache this costs a few milliseconds.
+    """
+    from slipmj import analytic
+    from slipmj.params import GaitInit, ModelParams, RunSettings
+
+    analytic.run_raw(GaitInit(speed=1.2, vy0=0.8, attack_deg=82.0, phi0=0.2, lp0=0.15),
+                     ModelParams(), RunSettings(steps=2))
+
+
 @contextlib.contextmanager
 def dask_client(*, scheduler: str | None, workers: int | None) -> Iterator[object]:
     """A distributed Client: on ``scheduler`` (an address like tcp://host:8786), or on a
@@ -80,6 +94,7 @@ def dask_client(*, scheduler: str | None, workers: int | None) -> Iterator[objec
     n = workers if workers is not None else local_worker_count()
     if n < 1:
         raise ParameterError(f"workers must be >= 1, got {n}")
+    warm_engine_cache()
     # Processes, not threads: the engine holds the GIL. No dashboard: nothing to serve.
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                       dashboard_address=None, silence_logs=40) as cluster, \

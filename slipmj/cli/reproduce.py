@@ -1,0 +1,84 @@
+"""``slipmj reproduce``: the paper's search, figures and REPRODUCTION.md in one command.
+
+Runs (or continues) the committed grid's sweep, draws the figures, measures the six findings
+and writes REPRODUCTION.md from those numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+from pathlib import Path
+
+from slipmj.cli import UsageError
+
+# The committed grid sits at the repository root, beside this package.
+DEFAULT_GRID = Path(__file__).resolve().parents[2] / "grids" / "paper.toml"
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "reproduce", help="run the paper's search, draw its figures, write REPRODUCTION.md",
+        description="Sweep GRID (default: the committed grids/paper.toml) into WORK "
+        "(resumable), draw the figures into OUT/figures, write the measured numbers to "
+        "OUT/findings.json and the periodic gaits to OUT/periodic_gaits.parquet, and write "
+        "DOC from those numbers.")
+    p.add_argument("--grid", metavar="GRID.toml", default=str(DEFAULT_GRID),
+                   help="grid file (default: grids/paper.toml)")
+    p.add_argument("--work", metavar="DIR", default="out/reproduce-sweep",
+                   help="sweep directory, reused by a rerun (default: out/reproduce-sweep)")
+    p.add_argument("--out", metavar="DIR", default="reproduction",
+                   help="figures, findings.json and periodic_gaits.parquet (default: "
+                   "reproduction)")
+    p.add_argument("--doc", metavar="FILE.md", default="REPRODUCTION.md",
+                   help="the report to write (default: REPRODUCTION.md)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="existing Dask scheduler")
+    p.add_argument("--workers", type=int, metavar="N", help="local workers (default: all cores)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+
+    from slipmj.figures import draw_figures
+    from slipmj.sweep import load_grid, read_sweep, run_sweep
+    from slipmj.sweep.findings import measure, reproduction_markdown
+
+    grid_path = Path(args.grid)
+    if not grid_path.exists():
+        raise UsageError(f"--grid {str(grid_path)!r} does not exist (the default is the "
+                         "repository's grids/paper.toml; pass --grid from an installed copy)")
+    report = run_sweep(load_grid(grid_path), args.work, scheduler=args.scheduler,
+                       workers=args.workers, grid_text=grid_path.read_text(),
+                       progress=not args.no_progress)
+    out = Path(args.out)
+    figures = out / "figures"
+    timing_path = out / "sweep_timing.json"
+    if report.skipped == 0 and report.computed:  # a whole sweep in this call: a fair timing
+        timing = {"seconds": report.seconds, "workers": report.workers,
+                  "points": report.points, "points_per_second": report.points_per_second,
+                  "machine": f"{platform.machine()}, {_cores()} cores, {platform.system()}"}
+        out.mkdir(parents=True, exist_ok=True)
+        timing_path.write_text(json.dumps(timing, indent=2) + "\n")
+    timing = json.loads(timing_path.read_text()) if timing_path.exists() else None
+    draw_figures(args.work, figures)
+    numbers = measure(args.work)
+    (out / "findings.json").write_text(json.dumps(numbers, indent=1) + "\n")
+    table = read_sweep(args.work)
+    pq.write_table(table.filter(pc.greater(table.column("n"), 0)),
+                   out / "periodic_gaits.parquet", compression="zstd")
+    doc = Path(args.doc)
+    rel = Path(os.path.relpath(figures.resolve(), doc.resolve().parent))  # links work from doc
+    doc.write_text(reproduction_markdown(numbers, figures=rel.as_posix(), timing=timing))
+    print(f"wrote {doc}, {figures}/, {out / 'findings.json'}, {out / 'periodic_gaits.parquet'}")
+    return 0
+
+
+def _cores() -> int:
+    from slipmj.sweep.runner import local_worker_count
+
+    return local_worker_count()
