@@ -52,15 +52,13 @@ def trajectory_from_samples(samples: np.ndarray, params: ModelParams) -> Traject
     stance = samples[:, e.SMP_STANCE].astype(int)
     com = samples[:, [e.SMP_X, e.SMP_Y]]
     vel = samples[:, [e.SMP_VX, e.SMP_VY]]
-    phi = samples[:, [e.SMP_PHI0, e.SMP_PHI1]].copy()
+    phi = samples[:, [e.SMP_PHI0, e.SMP_PHI1]]
     foot = samples[:, e.SMP_FOOT_X]
     in_stance = stance >= 0
     xr = com[:, 0] - foot
     spring = np.where(in_stance, np.hypot(xr, com[:, 1]), params.rest_length)
     leg_length = np.full((len(samples), 2), params.rest_length)
     rows = np.nonzero(in_stance)[0]
-    # The stance leg's angle is geometry (foot to CoM); its pendulum entry is frozen meanwhile.
-    phi[rows, stance[rows]] = np.arctan2(xr[rows], com[rows, 1])
     leg_length[rows, stance[rows]] = spring[rows]
     phi_ref = phi.copy()
     phi_ref[rows, stance[rows]] = np.nan

@@ -1,4 +1,4 @@
-"""Adaptive DOP853 steps and event location by root finding on the step length.
+"""Adaptive DOP853 steps of the stance flow and event location by root finding on the step length.
 
 The step and its error control follow Hairer's DOP853 as SciPy implements it (same tableau, same
 error norm, same step-size factors), compiled with numba so a step costs microseconds, not the
@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from slipmj.analytic.dop853_tableau import E3, E5, N_STAGES, A, B
-from slipmj.analytic.dynamics import N_STATE, guard, rhs
+from slipmj.analytic.dynamics import guard, guard_rate, rhs
 
 SAFETY = 0.9
 MIN_FACTOR = 0.2
@@ -34,7 +34,7 @@ def dop853_step(s: np.ndarray, f: np.ndarray, h: float, p: np.ndarray, k: np.nda
     """One DOP853 step of length ``h`` from ``s`` (with ``f = rhs(s)``).
 
     Writes the 8th-order solution into ``s_new`` and its derivative into ``f_new``; ``k`` is
-    (WORK_ROWS, 8) scratch. Returns the scaled error norm (accept the step when it is <= 1).
+    (WORK_ROWS, n) scratch. Returns the scaled error norm (accept the step when it is <= 1).
     """
     n = s.shape[0]
     tmp = k[N_STAGES + 1]
@@ -90,40 +90,34 @@ def state_after(s0: np.ndarray, f0: np.ndarray, dt: float, p: np.ndarray, k: np.
 
 
 @njit(cache=True)
-def locate_event(kind: int, rising: bool, front: int, s0: np.ndarray, f0: np.ndarray,
-                 h: float, g0: float, g1: float, p: np.ndarray, k: np.ndarray) -> float:
+def locate_event(kind: int, rising: bool, s0: np.ndarray, f0: np.ndarray, h: float,
+                 g0: float, g1: float, p: np.ndarray, k: np.ndarray, s_out: np.ndarray,
+                 f_out: np.ndarray) -> float:
     """Time after ``s0`` at which guard ``kind`` crosses zero inside a step of length ``h``.
 
     ``g0`` and ``g1`` are the guard at both ends, on opposite sides of zero; ``rising`` says
-    the event is the crossing to ``g >= 0`` (else to ``g <= 0``). Illinois regula
-    falsi on the step length keeps a bracket and converges superlinearly; the returned time is
-    the bracket end on the far side of the crossing (the event has happened there), within
-    ``EVENT_TIME_TOL`` of the root.
+    the event is the crossing to ``g >= 0`` (else to ``g <= 0``). Newton's method on the step
+    length, with the guard's exact time derivative from the flow, starts from the secant guess
+    and is kept inside a shrinking bracket (bisection where Newton would leave it), so it
+    converges quadratically and cannot diverge. Returns the event time, within
+    ``EVENT_TIME_TOL`` of the root, and writes the state there into ``s_out``, ``f_out``.
     """
-    tmp = np.empty(N_STATE)
-    ftmp = np.empty(N_STATE)
     a, b = 0.0, h
-    ga, gb = g0, g1
-    side = 0
-    for _ in range(200):
-        if b - a <= EVENT_TIME_TOL:
-            break
-        c = b - gb * (b - a) / (gb - ga)
-        if not (a < c < b):
-            c = 0.5 * (a + b)
-        state_after(s0, f0, c, p, k, tmp, ftmp)
-        gc = guard(kind, tmp, p, front)
+    c = g0 * h / (g0 - g1)
+    for _ in range(100):
+        state_after(s0, f0, c, p, k, s_out, f_out)
+        gc = guard(kind, s_out, p)
         if (gc >= 0.0) if rising else (gc <= 0.0):
-            # c is on b's side of the root: the far side moves in.
-            b, gb = c, gc
-            if side == -1:
-                ga *= 0.5
-            side = -1
+            b = c  # c is past the crossing
         else:
-            a, ga = c, gc
-            if side == 1:
-                gb *= 0.5
-            side = 1
-        if gc == 0.0:
+            a = c
+        if gc == 0.0 or b - a <= EVENT_TIME_TOL:
             break
-    return b
+        rate = guard_rate(kind, s_out, f_out, p)
+        c_new = c - gc / rate if rate != 0.0 else 0.5 * (a + b)
+        if not (a < c_new < b):
+            c_new = 0.5 * (a + b)
+        if abs(c_new - c) <= EVENT_TIME_TOL:
+            break  # quadratic convergence: c is already within the tolerance of the root
+        c = c_new
+    return c

@@ -1,0 +1,156 @@
+"""The virtual pendulum of eq. 1 in closed form: ``phi'' = -(g / l_p) sin(phi)``.
+
+A swinging leg's angle is an exact function of time, so neither engine integrates it: the
+analytic engine evaluates it at any instant (events, samples), the MuJoCo controller reads its
+reference from it. With ``w^2 = g / l_p`` and ``kappa^2 = sin^2(phi/2) + phi'^2 / (4 w^2)``
+(the energy, scaled so the separatrix is ``kappa = 1``):
+
+- libration (kappa < 1): ``sin(phi/2) = kappa sn(u | kappa^2)``, ``phi' = 2 kappa w cn(u)``,
+  ``cos(phi/2) = dn(u)``, with ``u = w (t - t0) + u0``;
+- circulation (kappa > 1, the leg swings over the top): ``phi/2 = am(u | 1/kappa^2)``,
+  ``phi' = 2 sigma kappa w dn(u)``, with ``u = sigma kappa w (t - t0) + u0``.
+
+Jacobi's functions come from the arithmetic-geometric mean (Abramowitz & Stegun 16.4) and the
+incomplete integral F from Carlson's R_F, both accurate to a few ulps. A motion is a small float
+array (see ``M_*``) made by :func:`motion` and read by :func:`evaluate`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# Layout of a motion array.
+M_T0, M_U0, M_RATE, M_PARAM, M_KAPPA, M_OMEGA, M_SIGMA, M_QUARTER, M_KIND = range(9)
+N_MOTION = 9
+LIBRATION, CIRCULATION, REST = 0.0, 1.0, 2.0
+
+_AGM_TERMS = 16
+
+
+@njit(cache=True)
+def _agm(m: float, a: np.ndarray, c: np.ndarray) -> int:
+    """AGM sequence for parameter m in [0, 1): fills a[n], c[n]; returns the last index."""
+    a[0] = 1.0
+    b = math.sqrt(1.0 - m)
+    c[0] = math.sqrt(m)
+    n = 0
+    while abs(c[n]) > 1e-16 * a[n] and n < _AGM_TERMS - 1:
+        a[n + 1] = 0.5 * (a[n] + b)
+        c[n + 1] = 0.5 * (a[n] - b)
+        b = math.sqrt(a[n] * b)
+        n += 1
+    return n
+
+
+@njit(cache=True)
+def ellipk(m: float) -> float:
+    """Complete elliptic integral of the first kind K(m), 0 <= m < 1."""
+    a = np.empty(_AGM_TERMS)
+    c = np.empty(_AGM_TERMS)
+    n = _agm(m, a, c)
+    return 0.5 * math.pi / a[n]
+
+
+@njit(cache=True)
+def ellipj(u: float, m: float) -> tuple[float, float, float, float]:
+    """Jacobi elliptic functions (sn, cn, dn, am) of u for parameter m in [0, 1)."""
+    a = np.empty(_AGM_TERMS)
+    c = np.empty(_AGM_TERMS)
+    n = _agm(m, a, c)
+    quarter = 0.5 * math.pi / a[n]
+    # Reduce u to [-K, K]: am(u + 2K j) = am(u) + j pi, keeps the descent accurate for large u.
+    j = math.floor(u / (2.0 * quarter) + 0.5)
+    ur = u - 2.0 * j * quarter
+    phi = (2.0**n) * a[n] * ur
+    for i in range(n, 0, -1):
+        phi = 0.5 * (phi + math.asin(c[i] / a[i] * math.sin(phi)))
+    # phi = am(ur) in [-pi/2, pi/2]; dn = sqrt(1 - m sn^2) >= sqrt(1 - m) > 0.
+    sn, cn = math.sin(phi), math.cos(phi)
+    dn = math.sqrt(1.0 - m * sn * sn)
+    sign = -1.0 if j % 2 != 0 else 1.0
+    return sign * sn, sign * cn, dn, phi + j * math.pi
+
+
+@njit(cache=True)
+def carlson_rf(x: float, y: float, z: float) -> float:
+    """Carlson's symmetric elliptic integral R_F(x, y, z) by duplication (x, y, z >= 0)."""
+    for _ in range(60):
+        sx, sy, sz = math.sqrt(x), math.sqrt(y), math.sqrt(z)
+        lam = sx * sy + sy * sz + sz * sx
+        x, y, z = 0.25 * (x + lam), 0.25 * (y + lam), 0.25 * (z + lam)
+        mean = (x + y + z) / 3.0
+        dx, dy, dz = 1.0 - x / mean, 1.0 - y / mean, 1.0 - z / mean
+        if max(abs(dx), abs(dy), abs(dz)) < 1e-4:
+            e2 = dx * dy - dz * dz
+            e3 = dx * dy * dz
+            return (1.0 - e2 / 10.0 + e3 / 14.0 + e2 * e2 / 24.0 - 3.0 * e2 * e3 / 44.0) \
+                / math.sqrt(mean)
+    return 1.0 / math.sqrt((x + y + z) / 3.0)
+
+
+@njit(cache=True)
+def ellipf(phi: float, m: float, quarter: float) -> float:
+    """Incomplete elliptic integral F(phi | m) for any real phi (K(m) = ``quarter`` given)."""
+    j = math.floor(phi / math.pi + 0.5)
+    pr = phi - j * math.pi  # in [-pi/2, pi/2]
+    s, c = math.sin(pr), math.cos(pr)
+    return 2.0 * j * quarter + s * carlson_rf(c * c, 1.0 - m * s * s, 1.0)
+
+
+@njit(cache=True)
+def motion(phi: float, phidot: float, lp: float, g: float, t0: float) -> np.ndarray:
+    """The exact pendulum motion through (phi, phi') (rad, rad/s) at time t0 (s), length lp (m)."""
+    out = np.zeros(N_MOTION)
+    omega = math.sqrt(g / lp)
+    half = math.sin(0.5 * phi)
+    kappa2 = half * half + phidot * phidot / (4.0 * omega * omega)
+    out[M_T0] = t0
+    out[M_OMEGA] = omega
+    if kappa2 == 0.0:
+        out[M_KIND] = REST  # hanging straight down and at rest: phi stays 0
+        out[M_U0] = phi
+        return out
+    kappa = math.sqrt(kappa2)
+    out[M_KAPPA] = kappa
+    if kappa < 1.0:
+        m = kappa2
+        quarter = ellipk(m)
+        # am(u0) from sn = sin(phi/2) / kappa, cn = phi' / (2 kappa w); cos(phi/2) = dn >= 0
+        # holds for |phi| < pi, which a librating pendulum never leaves.
+        am0 = math.atan2(half, phidot / (2.0 * omega))
+        out[M_KIND] = LIBRATION
+        out[M_RATE] = omega
+        out[M_U0] = ellipf(am0, m, quarter)
+    else:
+        m = 1.0 / kappa2
+        quarter = ellipk(m)
+        sigma = 1.0 if phidot >= 0.0 else -1.0
+        out[M_KIND] = CIRCULATION
+        out[M_SIGMA] = sigma
+        out[M_RATE] = sigma * kappa * omega
+        out[M_U0] = ellipf(0.5 * phi, m, quarter)  # phi/2 = am(u0), unwrapped
+    out[M_PARAM] = m
+    out[M_QUARTER] = quarter
+    return out
+
+
+@njit(cache=True)
+def evaluate(mo: np.ndarray, t: float) -> tuple[float, float]:
+    """(phi, phi') of the motion ``mo`` at time t (s)."""
+    if mo[M_KIND] == REST:
+        return mo[M_U0], 0.0
+    u = mo[M_U0] + mo[M_RATE] * (t - mo[M_T0])
+    sn, cn, dn, am = ellipj(u, mo[M_PARAM])
+    kappa, omega = mo[M_KAPPA], mo[M_OMEGA]
+    if mo[M_KIND] == LIBRATION:
+        return 2.0 * math.atan2(kappa * sn, dn), 2.0 * kappa * omega * cn
+    return 2.0 * am, 2.0 * mo[M_SIGMA] * kappa * omega * dn
+
+
+@njit(cache=True)
+def max_rate(mo: np.ndarray) -> float:
+    """Largest |phi'| the motion reaches, rad/s (at the bottom of the swing)."""
+    return 2.0 * mo[M_KAPPA] * mo[M_OMEGA]
