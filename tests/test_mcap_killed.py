@@ -66,9 +66,9 @@ def test_killed_run_leaves_a_readable_prefix(tmp_path):
     # the events logged among the states are there up to the cut
     events = log.messages[EVENT_TOPIC]
     assert events and events[-1][0] <= times[-1] + 1_000_000
-    # nothing written before the kill is lost: the log read back is at least as long as the
-    # file was when it was last looked at (states are ~40 bytes each compressed)
-    assert len(states) * 30 > size_at_kill
+    # read "up to shortly before the kill": all but at most the chunk being written when the
+    # process died (chunks hold 256 KiB before compression) is readable
+    assert log.readable_bytes > size_at_kill - 256 * 1024
 
     shown = subprocess.run([sys.executable, "-m", "slipmj", "inspect", str(partial)],
                            capture_output=True, text=True, timeout=60)

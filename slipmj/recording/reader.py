@@ -42,6 +42,7 @@ class LogContents:
     complete: bool                      # the footer was reached (a normal end)
     stop_reason: str | None             # why reading stopped early, for a cut-off file
     library: str = ""
+    readable_bytes: int = 0             # the file up to the end of its last whole record
     channels: dict[str, ChannelInfo] = field(default_factory=dict)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     attachments: dict[str, tuple[str, bytes]] = field(default_factory=dict)  # name: (type, data)
@@ -91,6 +92,7 @@ def read_log(path: str | Path, *, topics: tuple[str, ...] | None = None) -> LogC
         stream.seek(0)
         try:
             for record in _records(stream):
+                contents.readable_bytes = stream.tell()
                 if isinstance(record, Header):
                     contents.library = record.library
                 elif isinstance(record, Schema):
