@@ -192,7 +192,7 @@ _SCATTER = {
 
 def scatter_by_n(gaits: dict[str, np.ndarray], column: str, ylabel: str, title: str) -> Figure:
     """Figs. 6-8: a periodic-gait quantity against mean pendulum length, coloured by n."""
-    fig = Figure(figsize=(6.4, 4.4))
+    fig = Figure(figsize=(7.4, 4.4))
     ax = fig.add_subplot()
     colours = _n_colours(gaits["n"])
     for n in sorted(colours, reverse=True):  # n = 1 (most numerous, darkest) drawn last
@@ -204,13 +204,14 @@ def scatter_by_n(gaits: dict[str, np.ndarray], column: str, ylabel: str, title: 
     ax.set_title(title)
     ax.grid(alpha=0.3)
     handles, labels = ax.get_legend_handles_labels()
-    ax.legend(handles[::-1], labels[::-1], fontsize=7, markerscale=2, ncol=2)
+    ax.legend(handles[::-1], labels[::-1], fontsize=8, markerscale=2, title="period (gaits)",
+              title_fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig
 
 
 def fig9_correlation(gaits: dict[str, np.ndarray]) -> Figure:
     """Fig. 9: eq. 7 correlation of Vx and l_p against mean l_p, for n > 1, by n."""
-    fig = Figure(figsize=(6.4, 4.4))
+    fig = Figure(figsize=(7.4, 4.4))
     ax = fig.add_subplot()
     multi = gaits["n"] > 1
     colours = _n_colours(gaits["n"][multi]) if multi.any() else {}
@@ -221,13 +222,18 @@ def fig9_correlation(gaits: dict[str, np.ndarray]) -> Figure:
     n2 = int(np.sum(gaits["n"] == 2))
     ax.text(0.02, 0.97, f"2-step gaits found: {n2}", transform=ax.transAxes, va="top",
             fontsize=8)
-    ax.set_ylim(-1.05, 1.05)
+    corr = gaits["corr_vx_lp"][multi]
+    corr = corr[np.isfinite(corr)]
+    top = min(1.02, max(-0.75, float(corr.max()) + 0.05)) if len(corr) else 1.02
+    ax.set_ylim(-1.02, top)  # zoomed on the data; the full range [-1, 1] when it needs it
+    ax.axhline(-1.0, color="0.5", lw=0.8)
     ax.set_xlabel("mean pendulum length l_p_bar (m)")
     ax.set_ylabel("corr(Vx, l_p) over the last m apexes (eq. 7)")
     ax.set_title("Fig. 9: correlation of Vx and l_p, n > 1")
     ax.grid(alpha=0.3)
     if colours:
-        ax.legend(fontsize=7, ncol=2, loc="center right")
+        ax.legend(fontsize=8, title="period (gaits)", title_fontsize=8, loc="upper left",
+                  bbox_to_anchor=(1.01, 1.0))
     return fig
 
 

@@ -1,0 +1,113 @@
+"""Sweep throughput: grid points/s and simulated steps/s on 1 and 2 Dask workers.
+
+Runs the same Sobol sample of the paper's box (grids/paper.toml, first POINTS points) as a
+real ``run_sweep`` into a fresh directory once per worker count, and, as the baseline of the
+same run, the same batches in this process without Dask. Reports the speed-up over one worker,
+the scaling efficiency (speed-up / workers), where a point's time goes (engine vs. Python
+classification), and the projected time of the full grid.
+
+    .venv/bin/python scripts/bench_sweep.py                 # 2^17 points, 1 and 2 workers
+    .venv/bin/python scripts/bench_sweep.py --points 1048576 --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from slipmj import analytic
+from slipmj.params import GaitInit
+from slipmj.sweep import load_grid, read_sweep, run_sweep
+from slipmj.sweep.batch import run_batch
+from slipmj.sweep.grid import AXES, Sample
+from slipmj.sweep.runner import local_worker_count, warm_engine_cache
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def in_process_baseline(grid, count: int) -> dict[str, float]:
+    """Per-point cost without Dask: the engine alone, and the engine plus classification."""
+    points = grid.points()[:count]
+    params, settings = grid.params, grid.settings
+    inits = [GaitInit(**dict(zip(AXES, map(float, p), strict=True))) for p in points]
+    start = time.perf_counter()
+    steps = 0
+    for init in inits:
+        _code, rec, *_ = analytic.run_raw(init, params, settings)
+        steps += int(np.count_nonzero(~np.isnan(rec[:, 0]))) - 1
+    engine = time.perf_counter() - start
+    start = time.perf_counter()
+    run_batch(points, first_point=0, model=params.to_dict(), run=settings.to_dict())
+    full = time.perf_counter() - start
+    return {"points": count, "engine_s_per_point": engine / count,
+            "batch_s_per_point": full / count, "steps_per_point": steps / count,
+            "engine_steps_per_s": steps / engine}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--grid", default=str(ROOT / "grids" / "paper.toml"))
+    parser.add_argument("--points", type=int, default=2**17, help="points of the grid's sample")
+    parser.add_argument("--workers", default="1,2", help="comma-separated worker counts")
+    parser.add_argument("--baseline-points", type=int, default=20_000)
+    parser.add_argument("--json", help="also write the results here")
+    args = parser.parse_args()
+
+    grid = load_grid(args.grid)
+    if grid.sample is not None:
+        grid = dataclasses.replace(grid, sample=Sample(grid.sample.method, args.points,
+                                                       grid.sample.seed))
+    full_size = load_grid(args.grid).size
+    warm_engine_cache()
+    cores = local_worker_count()
+    print(f"grid {args.grid}: {grid.size} points (full grid {full_size}); machine "
+          f"{platform.machine()}, {cores} cores")
+    base = in_process_baseline(grid, min(args.baseline_points, grid.size))
+    print(f"in-process baseline ({base['points']} points, no Dask): engine "
+          f"{1e3 * base['engine_s_per_point']:.3f} ms/point, engine + classification "
+          f"{1e3 * base['batch_s_per_point']:.3f} ms/point, {base['steps_per_point']:.2f} "
+          f"steps/point, {base['engine_steps_per_s']:.0f} steps/s "
+          f"({1e6 / base['engine_steps_per_s']:.1f} us/step)")
+    results = {"baseline": base, "cores": cores, "points": grid.size, "runs": []}
+    for workers in (int(w) for w in args.workers.split(",")):
+        with tempfile.TemporaryDirectory() as tmp:
+            start = time.perf_counter()
+            report = run_sweep(grid, Path(tmp) / "sweep", workers=workers, progress=False)
+            wall = time.perf_counter() - start
+            steps = int(np.sum(read_sweep(Path(tmp) / "sweep", columns=["steps"])
+                               .column("steps").to_numpy()))
+        run = {"workers": workers, "compute_s": report.seconds, "wall_s": wall,
+               "points_per_s": grid.size / report.seconds, "steps_per_s": steps / report.seconds,
+               "batch": report.batch, "shards": report.shards}
+        results["runs"].append(run)
+        print(f"{workers} worker(s): {report.seconds:.1f} s computing ({wall:.1f} s with cluster "
+              f"start), {run['points_per_s']:.0f} points/s, {run['steps_per_s']:.0f} steps/s, "
+              f"{report.shards} tasks of {report.batch}")
+    one = next((r for r in results["runs"] if r["workers"] == 1), None)
+    for run in results["runs"]:
+        if one and run["workers"] > 1:
+            speedup = run["points_per_s"] / one["points_per_s"]
+            run["speedup"] = speedup
+            run["efficiency"] = speedup / run["workers"]
+            print(f"{run['workers']} workers vs 1: speed-up {speedup:.2f}x, scaling efficiency "
+                  f"{100 * run['efficiency']:.0f} %")
+        run["projected_full_grid_s"] = full_size / run["points_per_s"]
+        print(f"  projected for the full grid ({full_size} points) on {run['workers']} "
+              f"worker(s): {run['projected_full_grid_s']:.0f} s")
+    if one:
+        overhead = one["points_per_s"] * base["batch_s_per_point"]
+        print(f"Dask overhead on 1 worker: {100 * (1 - overhead):.1f} % of its time "
+              "(1 - 1-worker rate / in-process rate)")
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
