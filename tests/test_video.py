@@ -1,0 +1,202 @@
+"""Offscreen video: MP4s decoded back with PyAV, the missing-GL error, no half-written files.
+
+Rendering runs in subprocesses: MuJoCo fixes its GL backend when first imported, and the test
+session may already have imported it with another backend. The inline model is a ball rolling
+over a checker floor, followed by a tracking camera, so consecutive frames must differ.
+Rendering tests skip (and say why) only where no GL context can be made.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from slipmj.params import ParameterError
+from slipmj.video import VideoWriter, check_video_options
+
+RENDER = textwrap.dedent('''
+    import json, sys
+    from slipmj.video import FrameRecorder, add_sphere, import_mujoco
+    mujoco = import_mujoco()
+    XML = """
+    <mujoco model="ball">
+      <option timestep="0.002" gravity="0 0 0"/>
+      <asset>
+        <texture name="grid" type="2d" builtin="checker" rgb1=".9 .9 .9" rgb2=".2 .2 .2"
+                 width="64" height="64"/>
+        <material name="grid" texture="grid" texrepeat="8 8"/>
+      </asset>
+      <worldbody>
+        <light name="sun" pos="0 0 5" directional="true"/>
+        <geom name="floor" type="plane" size="20 20 .1" material="grid"/>
+        <body name="ball" pos="0 0 0.2">
+          <freejoint name="root"/>
+          <geom name="ball" type="sphere" size="0.2" rgba="0.2 0.4 1 1"/>
+          <camera name="track" mode="trackcom" pos="0 -3 1" xyaxes="1 0 0 0 0.3 1"/>
+        </body>
+      </worldbody>
+    </mujoco>"""
+
+    def red_ball(scene, model, data, t):
+        add_sphere(scene, center=data.xpos[1], radius=0.25, rgba=(1, 0, 0, 1))
+
+    out = []
+    for job in json.loads(sys.argv[1]):
+        model = mujoco.MjModel.from_xml_string(XML)
+        data = mujoco.MjData(model)
+        data.qvel[0] = 2.0
+        with FrameRecorder(job["path"], model=model, width=job["width"],
+                           height=job["height"], fps=job["fps"], slowmo=job["slowmo"],
+                           camera="track", overlay=red_ball if job["overlay"] else None,
+                           progress=False) as recorder:
+            while data.time < job["duration"] - 1e-9:
+                mujoco.mj_step(model, data)
+                recorder(model, data)
+            recorder.finish(data.time)
+        out.append({"frames": recorder.frames, "end_t": data.time,
+                    "renderer": recorder.gl_renderer, "quality": recorder.quality})
+    print(json.dumps(out))
+''')
+
+
+def _python(code: str, *args: str, env: dict | None = None):
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
+                          timeout=240, env={**os.environ, **(env or {})})
+
+
+@pytest.fixture(scope="module")
+def gl_available():
+    """Skip rendering tests where no EGL context can be made, saying so."""
+    probe = _python("from slipmj.video import import_mujoco\n"
+                    "m = import_mujoco()\n"
+                    "r = m.Renderer(m.MjModel.from_xml_string('<mujoco/>'), 16, 16)\n"
+                    "r.render()\n", env={"MUJOCO_GL": "egl"})
+    if probe.returncode != 0:
+        pytest.skip("no OpenGL context can be made with MUJOCO_GL=egl here: "
+                    + probe.stderr.strip().splitlines()[-1])
+
+
+def _decode(path):
+    import av
+
+    with av.open(str(path)) as container:
+        stream = container.streams.video[0]
+        codec = stream.codec_context.name
+        rate = stream.average_rate
+        frames = [f.to_ndarray(format="rgb24") for f in container.decode(stream)]
+    return codec, rate, frames
+
+
+@pytest.fixture(scope="module")
+def rendered(gl_available, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("video")
+    jobs = [
+        dict(name="real_time", width=160, height=120, fps=30, slowmo=1.0, duration=1.0,
+             overlay=False),
+        dict(name="slow_motion", width=96, height=64, fps=24, slowmo=2.0, duration=0.5,
+             overlay=False),
+        dict(name="overlay", width=160, height=120, fps=30, slowmo=1.0, duration=0.1,
+             overlay=True),
+    ]
+    for job in jobs:
+        job["path"] = str(folder / f"{job['name']}.mp4")
+    done = _python(RENDER, json.dumps(jobs), env={"MUJOCO_GL": "egl"})
+    assert done.returncode == 0, done.stderr
+    reports = json.loads(done.stdout.strip().splitlines()[-1])
+    return {job["name"]: (job, report) for job, report in zip(jobs, reports, strict=True)}
+
+
+@pytest.mark.parametrize("name", ["real_time", "slow_motion"])
+def test_mp4_decodes_with_duration_times_fps_frames(rendered, name):
+    job, report = rendered[name]
+    codec, rate, frames = _decode(job["path"])
+    assert codec == "h264"
+    assert float(rate) == job["fps"]
+    # frame k shows t = k / (fps * slowmo): duration x slowmo x fps frames, the video lasts
+    # exactly as long as the run (times the slow-motion factor)
+    expected = round(job["duration"] * job["slowmo"] * job["fps"])
+    assert len(frames) == report["frames"] == expected
+    assert frames[0].shape == (job["height"], job["width"], 3)
+    for frame in frames:
+        assert frame.std() > 10  # not blank: floor checker, ball, sky
+    # not frozen: the tracking camera moves over the checker floor every frame
+    diffs = [np.abs(a.astype(int) - b).mean() for a, b in itertools.pairwise(frames)]
+    assert min(diffs) > 0.5
+
+
+def test_overlay_geoms_are_drawn(rendered):
+    job, _ = rendered["overlay"]
+    _, _, frames = _decode(job["path"])
+    _, _, plain = _decode(rendered["real_time"][0]["path"])
+
+    def red(f):
+        return int(np.sum((f[..., 0] > 180) & (f[..., 1] < 90) & (f[..., 2] < 90)))
+    assert red(frames[0]) > 50   # the overlay's red sphere covers the blue ball
+    assert red(plain[0]) < 20
+
+
+def test_missing_gl_is_a_clear_error_and_leaves_no_file(tmp_path):
+    code = textwrap.dedent(f'''
+        import sys
+        from slipmj.video import FrameRecorder, RenderError
+        try:
+            with FrameRecorder({str(tmp_path / "x.mp4")!r}, width=64, height=48) as r:
+                import mujoco
+                m = mujoco.MjModel.from_xml_string("<mujoco/>")
+                r(m, mujoco.MjData(m))
+                r.finish(1.0)
+        except RenderError as err:
+            print(err)
+            sys.exit(3)
+    ''')
+    done = _python(code, env={"MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa"})
+    if done.returncode == 0:
+        pytest.skip("OSMesa works on this machine, so no GL failure can be staged with it")
+    assert done.returncode == 3, done.stderr
+    message = done.stdout
+    assert "MUJOCO_GL=osmesa" in message
+    for backend in ("egl", "osmesa", "glfw"):
+        assert backend in message
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_invalid_backend_is_named(tmp_path):
+    done = _python("from slipmj.video import select_gl\nselect_gl('vulkan')")
+    assert "MUJOCO_GL must be one of egl, osmesa, glfw, got 'vulkan'" in done.stderr
+
+
+def test_failed_encode_leaves_no_file(tmp_path):
+    target = tmp_path / "broken.mp4"
+    frame = np.zeros((48, 64, 3), dtype=np.uint8)
+    with pytest.raises(ValueError), VideoWriter(target, width=64, height=48, fps=30) as video:
+        video.write(frame)
+        video.write(np.zeros((10, 10, 3), dtype=np.uint8))  # wrong size: raises
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_video_writer_round_trip_without_gl(tmp_path):
+    target = tmp_path / "ramp.mp4"
+    with VideoWriter(target, width=64, height=48, fps=25) as video:
+        for k in range(25):
+            video.write(np.full((48, 64, 3), 8 * k, dtype=np.uint8))
+    codec, rate, frames = _decode(target)
+    assert (codec, float(rate), len(frames)) == ("h264", 25.0, 25)
+    assert [round(float(f.mean()) / 8) for f in frames] == list(range(25))
+
+
+@pytest.mark.parametrize(("options", "message"), [
+    (dict(width=161, height=120, fps=30, slowmo=1), "width must be an even number"),
+    (dict(width=160, height=0, fps=30, slowmo=1), "height must be an even number"),
+    (dict(width=160, height=120, fps=0, slowmo=1), "fps must be in [1, 1000]"),
+    (dict(width=160, height=120, fps=30, slowmo=-2), "slow-motion factor must be in"),
+])
+def test_bad_video_options_name_the_option(options, message):
+    with pytest.raises(ParameterError, match=message.replace("[", r"\[")):
+        check_video_options(**options)
