@@ -7,17 +7,12 @@ analysis, comparison and plotting code never asks which engine made a run.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from slipmj.params import GaitInit, ModelParams, RunSettings
-
-
-def _none_if_nan(value: float | None) -> float | None:
-    return None if value is None or math.isnan(value) else float(value)
 
 
 @dataclass(frozen=True)
@@ -158,15 +153,13 @@ def step_records_from_array(rec: np.ndarray, columns: dict[str, int]) -> tuple[S
     Row i is step i+1; the last row holds only touchdown K+1, which becomes step K's
     next_td_t.
     """
-    records = []
     td_t = rec[:, columns["td_t"]]
-    n_rows = int(np.sum(~np.isnan(td_t)))
-    for i in range(min(n_rows, rec.shape[0] - 1)):
-        row = rec[i]
-        values = {name: _none_if_nan(row[c]) for name, c in columns.items()
-                  if name not in ("leg", "td_t", "td_phi", "td_foot_x")}
-        records.append(StepRecord(
-            index=i + 1, leg=int(row[columns["leg"]]), td_t=float(row[columns["td_t"]]),
-            td_phi=float(row[columns["td_phi"]]), td_foot_x=float(row[columns["td_foot_x"]]),
-            next_td_t=_none_if_nan(td_t[i + 1]), **values))
+    n = min(int(np.count_nonzero(~np.isnan(td_t))), rec.shape[0] - 1)
+    names = [name for name in columns if name != "leg"]
+    table = np.column_stack([rec[:n, [columns[name] for name in names]], td_t[1:n + 1]])
+    # One conversion to Python floats, NaN -> None: much faster than per-cell checks.
+    cells = np.where(np.isnan(table), None, table).tolist()
+    legs = rec[:n, columns["leg"]].astype(int).tolist()
+    records = [StepRecord(index=i + 1, leg=legs[i], **dict(zip(names, row[:-1], strict=True)),
+                          next_td_t=row[-1]) for i, row in enumerate(cells)]
     return tuple(records)
