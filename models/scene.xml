@@ -25,7 +25,7 @@
   <worldbody>
     <light name="sun" pos="0 0 6" dir="0 0 -1" directional="true"/>
     <!-- Contact with the feet is set on the foot geoms (class foot); the floor only collides. -->
-    <geom name="floor" type="plane" size="0 0 0.05" pos="0 0 -0.001" material="grid"
+    <geom name="floor" type="plane" size="0 0 0.05" pos="0 0 -1e-4" material="grid"
           contype="1" conaffinity="1" condim="3"/>
     <camera name="side" pos="2 -6 1" xyaxes="1 0 0 0 0 1"/>
   </worldbody>

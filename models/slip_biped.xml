@@ -40,11 +40,11 @@
                  damping="0" armature="0" frictionloss="0"
                  solreflimit="2e-4 1" solimplimit="0.99 0.9999 1e-4"/>
         </default>
-        <!-- Foot: a 1 mm sphere whose centre is the model's point foot (the floor sits one
+        <!-- Foot: a 0.1 mm sphere whose centre is the model's point foot (the floor sits one
              radius below z = 0, see scene.xml). Stiff contact, friction that holds; priority 1
              makes these contact parameters (not a mix with the floor's) govern the contact. -->
         <default class="foot">
-          <geom type="sphere" size="0.001" contype="1" conaffinity="1" condim="3" group="2"
+          <geom type="sphere" size="1e-4" contype="1" conaffinity="1" condim="3" group="2"
                 priority="1" friction="2 0.005 0.0001" solref="2e-4 1"
                 solimp="0.99 0.9999 1e-4"
                 rgba="0.8 0.3 0.2 1"/>

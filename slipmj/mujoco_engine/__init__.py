@@ -12,7 +12,7 @@ swing-leg control law, eq. 1/4/5, contact gating), :mod:`.runner` (time steps an
 Element names (models/README.md has the full list): body ``torso`` with slide joints ``x``
 (forward) and ``z`` (up: the paper's y) and the camera ``track`` (follows the body); per leg
 i in {0, 1}: body ``leg_i`` on hinge ``hip_i``, body ``foot_i`` on the spring slide ``spring_i``
-(its coordinate is the compression, 0 at rest length), collision geom ``foot_i`` (a 1 mm sphere;
+(its coordinate is the compression, 0 at rest length), collision geom ``foot_i`` (a 0.1 mm sphere;
 its centre is the model's point foot), visual geoms ``thigh_i``, ``shank_i``, ``foot_i_visual``,
 site and touch sensor ``foot_i``, position actuator ``hip_i`` (actuator group i). The floor geom
 is ``floor``; a fixed camera ``side``.
