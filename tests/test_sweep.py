@@ -82,7 +82,7 @@ def test_local_sweep_writes_every_point_once_with_metadata(tmp_path):
     assert (again.skipped, again.computed) == (5, 0)
 
 
-def test_a_different_grid_or_batch_in_the_same_directory_is_refused(tmp_path):
+def test_a_different_grid_or_batch_in_the_same_directory_is_refused(tmp_path, monkeypatch):
     out = tmp_path / "out"
     run_sweep(parse_grid(SMALL), out, workers=1, batch=8, progress=False)
     before = sorted(p.name for p in (out / "shards").iterdir())
@@ -93,6 +93,10 @@ def test_a_different_grid_or_batch_in_the_same_directory_is_refused(tmp_path):
                   progress=False)
     with pytest.raises(SweepMismatchError, match="started with --batch 8"):
         run_sweep(parse_grid(SMALL), out, workers=1, batch=4, progress=False)
+    # an edited engine makes a different sweep: its rows must not join the old engine's
+    monkeypatch.setattr("slipmj.sweep.runner.code_digest", lambda engine: "edited")
+    with pytest.raises(SweepMismatchError, match="differs in: engine source code"):
+        run_sweep(parse_grid(SMALL), out, workers=1, progress=False)
     assert sorted(p.name for p in (out / "shards").iterdir()) == before
     assert read_sweep(out).num_rows == 24
 

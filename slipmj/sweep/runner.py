@@ -10,6 +10,7 @@ flight; rerunning the same command continues with the missing ones.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import time
 from collections import Counter
@@ -49,6 +50,26 @@ class SweepReport:
     @property
     def points_per_second(self) -> float:
         return self.computed_points / self.seconds if self.seconds > 0 else float("nan")
+
+
+# The modules a sweep row depends on: a change to any of them makes a different sweep, so an
+# edited engine never resumes (and silently mixes with) shards made by the old one.
+_ROW_CODE = ("analytic", "control.py", "mechanics.py", "analysis.py", "outcomes.py",
+             "params.py", "reference.py", "result.py", "sweep/batch.py")
+_ENGINE_CODE = {"analytic": (), "mujoco": ("mujoco_engine", "pendulum.py", "api.py")}
+
+
+def code_digest(engine: str = "analytic") -> str:
+    """SHA-256 (first 16 hex digits) of the source files that determine a sweep row."""
+    root = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for name in (*_ROW_CODE, *_ENGINE_CODE.get(engine, ())):
+        path = root / name
+        files = sorted(path.rglob("*.py")) if path.is_dir() else [path] if path.exists() else []
+        for f in files:
+            digest.update(f.relative_to(root).as_posix().encode())
+            digest.update(f.read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def local_worker_count() -> int:
@@ -120,7 +141,7 @@ def run_sweep(grid: Grid, directory: str | Path, *, scheduler: str | None = None
                               or batch < 1):
         raise ParameterError(f"batch must be an integer >= 1 point, got {batch!r}")
     directory = Path(directory)
-    extra = {"engine": engine, "slipmj_version": __version__}
+    extra = {"engine": engine, "slipmj_version": __version__, "code": code_digest(engine)}
     manifest = {"fingerprint": grid.fingerprint(extra=extra), **extra,
                 "grid": grid.describe(), "model": grid.params.to_dict(),
                 "run": grid.settings.to_dict(), "points": grid.size}

@@ -10,8 +10,9 @@ A shard is written to a temporary name in ``shards/``, flushed to disk and renam
 (``os.replace`` is atomic), so a shard file either exists complete or not at all; an interrupted
 write leaves only a ``.tmp`` file, which is removed on the next open. A shard's presence is what
 "finished" means, so a rerun recomputes exactly the missing shards and no row is ever written
-twice. The manifest fingerprints the points and settings: a different grid, settings, engine,
-batch size or slipmj version in the same DIR is refused rather than mixed in.
+twice. The manifest fingerprints the points, settings and the engine's source code: a different
+grid, settings, engine, engine code, batch size or slipmj version in the same DIR is refused
+rather than mixed in.
 """
 
 from __future__ import annotations
@@ -114,7 +115,7 @@ class SweepStore:
 
 
 def _metadata(manifest: Mapping[str, Any]) -> dict[str, Any]:
-    keys = ("slipmj_version", "engine", "model", "run", "grid", "fingerprint")
+    keys = ("slipmj_version", "code", "engine", "model", "run", "grid", "fingerprint")
     return {k: manifest[k] for k in keys if k in manifest}
 
 
@@ -128,8 +129,9 @@ def check_same_sweep(old: Mapping[str, Any], new: Mapping[str, Any], directory: 
     """Raise SweepMismatchError unless ``new`` describes the sweep of manifest ``old``."""
     hint = "use another --out directory, or delete this one to start over"
     if old.get("fingerprint") != new.get("fingerprint"):
-        differs = [k for k in ("slipmj_version", "engine", "model", "run", "grid")
+        differs = [k for k in ("slipmj_version", "code", "engine", "model", "run", "grid")
                    if old.get(k) != new.get(k)]
+        differs = ["engine source code" if k == "code" else k for k in differs]
         what = ", ".join(differs) if differs else "the grid points"
         old_fp, new_fp = str(old.get("fingerprint", "?"))[:12], str(new.get("fingerprint"))[:12]
         raise SweepMismatchError(
