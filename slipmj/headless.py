@@ -141,8 +141,9 @@ def run_with_outputs(init: GaitInit, *, engine: str = "analytic",
         import_mujoco(opts.gl)  # select MUJOCO_GL before the engine imports mujoco
     from slipmj import mujoco_engine
 
-    model = mujoco_engine.build_model(params)
-    dt = float(model.opt.timestep)
+    model = mujoco_engine.build_model(params) if video is not None or log_dt == EVERY_STEP \
+        else None
+    dt = float(model.opt.timestep) if model is not None else 0.0
     sample_dt = dt if log_dt == EVERY_STEP else float(log_dt)
     if video is not None:
         recorder = FrameRecorder(video, model=model, width=opts.width, height=opts.height,

@@ -31,6 +31,7 @@ from types import TracebackType
 from typing import IO, Any
 
 import numpy as np
+import orjson
 from mcap.writer import CompressionType, Writer
 
 from slipmj import outcomes
@@ -66,7 +67,8 @@ def to_ns(t: float) -> int:
 
 
 def _clean(value: float | None) -> float | None:
-    """JSON has no NaN: a value that did not happen (NaN) is logged as null."""
+    """JSON has no NaN: a value that did not happen (NaN) is logged as null (orjson would
+    write null too; this keeps it explicit)."""
     return None if value is None or value != value else value
 
 
@@ -188,7 +190,7 @@ class RunLog:
         self._last_ns[topic] = t_ns
         seq = self._sequence[topic] = self._sequence[topic] + 1
         self._writer.add_message(self._channel[topic], log_time=t_ns, publish_time=t_ns,
-                                 sequence=seq, data=json.dumps(payload).encode())
+                                 sequence=seq, data=orjson.dumps(payload))
         now = time.monotonic()
         if now - self._last_flush > self._flush_interval:
             self._writer.flush()
