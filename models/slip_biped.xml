@@ -36,7 +36,7 @@
              springref 0, so the spring is at rest at the stop that keeps it from extending
              past l0. range: lower stop at rest length, upper written from l0. -->
         <default class="spring">
-          <joint type="slide" axis="0 0 1" stiffness="1" springref="0" range="0 0.9"
+          <joint type="slide" axis="0 0 1" stiffness="1" springref="0" range="0 1.5"
                  damping="0" armature="0" frictionloss="0"
                  solreflimit="2e-4 1" solimplimit="0.99 0.9999 1e-4"/>
         </default>

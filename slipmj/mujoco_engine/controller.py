@@ -130,6 +130,11 @@ class SwingLegController:
             i = k - self._k0
         return self._ctrl[i]
 
+    def phi_ref(self, k: int) -> np.ndarray:
+        """Pendulum reference angles [leg 0, leg 1] (rad) at the k-th step since the restart."""
+        self.ctrl(k)
+        return self._table[k - self._k0, REF_PHI:REF_PHI + 2]
+
     def pendulums(self, k: int, frac: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Exact pendulum (phi, phidot) (shape (2,)) at ``frac`` of a step after step k."""
         self.ctrl(k)  # make sure row k is in the table

@@ -35,7 +35,9 @@ FOOT_VISUAL_RADIUS = 0.03  # m; the foot's inertia is that of this sphere (it ha
 # gains are kp = I w^2, kv = 2 zeta I w with I the leg's inertia about the hip.
 SERVO_FREQUENCY = 1000.0
 SERVO_DAMPING = 1.0
-SPRING_MAX_COMPRESSION = 0.9  # upper stop of the spring joint, as a fraction of l0
+# Upper stop of the spring joint as a fraction of l0: beyond the CoM reaching the foot (1.0), so
+# it never acts before the run ends with a fall (y <= 0), as in the analytic model.
+SPRING_MAX_COMPRESSION = 1.5
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ from slipmj.analytic import RECORD_COLUMNS
 from slipmj.analytic import engine as rec_layout
 from slipmj.control import takeoff_map
 from slipmj.mechanics import attack_to_leg_angle, start_state
-from slipmj.mujoco_engine.controller import REF_PHI, SwingLegController
+from slipmj.mujoco_engine.controller import SwingLegController
 from slipmj.mujoco_engine.model import ModelIds, build_model
 from slipmj.mujoco_engine.readouts import (
     body_energy,
@@ -113,7 +113,9 @@ def run(init: GaitInit, params: ModelParams | None = None, settings: RunSettings
     """Run the gait from ``init`` in MuJoCo; the result is built like the analytic engine's.
 
     sample_dt: if given (s; rounded to a whole number of physics steps, at least one), the result
-        carries a Trajectory with phi_ref (NaN for the stance leg), hip_torque (N m) and grf (N).
+        carries a Trajectory with phi_ref (NaN for the stance leg), hip_torque (N m) and grf (N),
+        sampled at the physics-step times t = j * stride * timestep up to the last one before
+        the run's end (each sample's forces are those MuJoCo computed at that state).
     callback(model, data): called after every physics step (as after ``mj_step``: data's state
         is the new one, its kinematics and forces those computed at the start of the step).
     Raises MujocoWarningError if MuJoCo warns; early ends are outcomes, as for the analytic
@@ -199,9 +201,8 @@ class _Run:
             if callback is not None:
                 callback(m, d)
             if samples is not None and n % stride == 0:
-                samples.add(n * dt, q0, v0, ids, p, stance, front, c.lp,
-                            c._table[k - c._k0, REF_PHI:REF_PHI + 2], d.actuator_force,
-                            ground_reaction(m, d, ids))
+                samples.add(n * dt, q0, v0, ids, p, stance, front, c.lp, c.phi_ref(k),
+                            d.actuator_force, ground_reaction(m, d, ids))
             n += 1
             k += 1
             q1, v1 = qpos.tolist(), qvel.tolist()
@@ -293,11 +294,7 @@ class _Run:
 
         check_warnings(m, d)
         trajectory = None
-        if samples is not None:
-            samples.add(n * dt, q0, v0, ids, p, stance, front, c.lp,
-                        np.full(2, math.nan) if k - c._k0 < 0 else
-                        c._table[k - c._k0, REF_PHI:REF_PHI + 2], d.actuator_force,
-                        ground_reaction(m, d, ids))
+        if samples is not None:  # (the samples end at the last grid time before the end)
             trajectory = samples.trajectory()
         return make_result(
             engine="mujoco", params=p, init=self.init, settings=st,
