@@ -1,7 +1,8 @@
 """Sweep throughput: grid points/s and simulated steps/s on 1 and 2 Dask workers.
 
 Runs the same Sobol sample of the paper's box (grids/paper.toml, first POINTS points) as a
-real ``run_sweep`` into a fresh directory once per worker count, and, as the baseline of the
+real ``run_sweep`` into a fresh directory per worker count (interleaved repeats, best kept:
+other processes on the machine slow single runs down), and, as the baseline of the
 same run, the same batches in this process without Dask. Reports the speed-up over one worker,
 the scaling efficiency (speed-up / workers), where a point's time goes (engine vs. Python
 classification), and the projected time of the full grid.
@@ -15,7 +16,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import platform
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -51,12 +54,31 @@ def in_process_baseline(grid, count: int) -> dict[str, float]:
             "engine_steps_per_s": steps / engine}
 
 
+def one_sweep(grid, workers: int) -> dict[str, float]:
+    """One real sweep into a fresh directory; CPU time of the worker processes included."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    load_before = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        report = run_sweep(grid, Path(tmp) / "sweep", workers=workers, progress=False)
+        wall = time.perf_counter() - start
+        steps = int(np.sum(read_sweep(Path(tmp) / "sweep", columns=["steps"])
+                           .column("steps").to_numpy()))
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)  # the workers have exited by now
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"workers": workers, "compute_s": report.seconds, "wall_s": wall,
+            "points_per_s": grid.size / report.seconds, "steps_per_s": steps / report.seconds,
+            "steps": steps, "batch": report.batch, "shards": report.shards,
+            "worker_cpu_s": cpu, "load_before": load_before, "load_after": os.getloadavg()[0]}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--grid", default=str(ROOT / "grids" / "paper.toml"))
     parser.add_argument("--points", type=int, default=2**17, help="points of the grid's sample")
     parser.add_argument("--workers", default="1,2", help="comma-separated worker counts")
     parser.add_argument("--baseline-points", type=int, default=20_000)
+    parser.add_argument("--repeats", type=int, default=2, help="runs per worker count (best)")
     parser.add_argument("--json", help="also write the results here")
     args = parser.parse_args()
 
@@ -76,28 +98,35 @@ def main() -> None:
           f"steps/point, {base['engine_steps_per_s']:.0f} steps/s "
           f"({1e6 / base['engine_steps_per_s']:.1f} us/step)")
     results = {"baseline": base, "cores": cores, "points": grid.size, "runs": []}
-    for workers in (int(w) for w in args.workers.split(",")):
-        with tempfile.TemporaryDirectory() as tmp:
-            start = time.perf_counter()
-            report = run_sweep(grid, Path(tmp) / "sweep", workers=workers, progress=False)
-            wall = time.perf_counter() - start
-            steps = int(np.sum(read_sweep(Path(tmp) / "sweep", columns=["steps"])
-                               .column("steps").to_numpy()))
-        run = {"workers": workers, "compute_s": report.seconds, "wall_s": wall,
-               "points_per_s": grid.size / report.seconds, "steps_per_s": steps / report.seconds,
-               "batch": report.batch, "shards": report.shards}
-        results["runs"].append(run)
-        print(f"{workers} worker(s): {report.seconds:.1f} s computing ({wall:.1f} s with cluster "
-              f"start), {run['points_per_s']:.0f} points/s, {run['steps_per_s']:.0f} steps/s, "
-              f"{report.shards} tasks of {report.batch}")
+    counts = [int(w) for w in args.workers.split(",")]
+    best: dict[int, dict] = {}
+    for repeat in range(args.repeats):  # interleaved, best of each: other load is not ours
+        for workers in counts:
+            run = one_sweep(grid, workers)
+            print(f"[{repeat + 1}/{args.repeats}] {workers} worker(s): {run['compute_s']:.1f} s "
+                  f"computing ({run['wall_s']:.1f} s with cluster start), "
+                  f"{run['points_per_s']:.0f} points/s, {run['steps_per_s']:.0f} steps/s; "
+                  f"workers got {run['worker_cpu_s'] / run['compute_s']:.2f} CPUs, "
+                  f"{1e3 * run['worker_cpu_s'] / grid.size:.3f} CPU-ms/point; load average "
+                  f"{run['load_before']:.1f} -> {run['load_after']:.1f}")
+            if workers not in best or run["points_per_s"] > best[workers]["points_per_s"]:
+                best[workers] = run
+    results["runs"] = [best[w] for w in counts]
     one = next((r for r in results["runs"] if r["workers"] == 1), None)
     for run in results["runs"]:
         if one and run["workers"] > 1:
             speedup = run["points_per_s"] / one["points_per_s"]
             run["speedup"] = speedup
             run["efficiency"] = speedup / run["workers"]
+            # The same per CPU the workers actually got: whether the code scales, apart from
+            # what other processes on the machine took
+            per_cpu = (run["points_per_s"] * run["compute_s"] / run["worker_cpu_s"]) / \
+                (one["points_per_s"] * one["compute_s"] / one["worker_cpu_s"])
+            run["cpu_normalised_efficiency"] = per_cpu
             print(f"{run['workers']} workers vs 1: speed-up {speedup:.2f}x, scaling efficiency "
-                  f"{100 * run['efficiency']:.0f} %")
+                  f"{100 * run['efficiency']:.0f} % (wall clock); per CPU obtained "
+                  f"{100 * per_cpu:.0f} % (workers got {run['worker_cpu_s'] / run['compute_s']:.2f}"
+                  f" vs {one['worker_cpu_s'] / one['compute_s']:.2f} CPUs)")
         run["projected_full_grid_s"] = full_size / run["points_per_s"]
         print(f"  projected for the full grid ({full_size} points) on {run['workers']} "
               f"worker(s): {run['projected_full_grid_s']:.0f} s")
