@@ -50,10 +50,15 @@ def _pose(x: float, y: float) -> dict[str, Any]:
     return {"position": _point(x, y), "orientation": _IDENTITY}
 
 
+PRIMITIVES = ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts",
+              "models")
+
+
 def _entity(t_ns: int, entity_id: str, **primitives: list[dict[str, Any]]) -> dict[str, Any]:
+    """A SceneEntity with every primitive list present (empty where unused)."""
     return {"timestamp": stamp(t_ns), "frame_id": WORLD_FRAME, "id": entity_id,
             "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": False, "metadata": [],
-            **primitives}
+            **{name: primitives.get(name, []) for name in PRIMITIVES}}
 
 
 def ground_update(t_ns: int, x_min: float, x_max: float) -> dict[str, Any]:
