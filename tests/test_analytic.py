@@ -195,3 +195,14 @@ def test_result_json_shape(reference_init):
     assert {"td_t", "td_phi", "to_t", "to_vy", "lp", "apex_t", "apex_vx",
             "apex_y"} <= set(d["steps"][0])
     assert dataclasses.asdict(r.init) == d["init"]
+
+
+def test_periodic_stance_is_time_reversal_symmetric(reference_run):
+    """SLIP stance is reversible: on the 1-step limit cycle the leg leaves the ground at the
+    mirror angle of touchdown, with the mirror vertical speed (a closed-form consequence of
+    reversibility, energy and equal apex heights)."""
+    prev, last = reference_run.steps[-2], reference_run.steps[-1]
+    vy_td = prev.to_vy - G * (last.td_t - prev.to_t)
+    assert last.to_phi == pytest.approx(-last.td_phi, abs=1e-6)
+    assert last.to_vy == pytest.approx(-vy_td, abs=1e-6)
+    assert last.to_vx == pytest.approx(prev.to_vx, abs=1e-6)
