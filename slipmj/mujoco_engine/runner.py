@@ -129,6 +129,16 @@ def run(init: GaitInit, params: ModelParams | None = None, settings: RunSettings
     return _Run(model, params, init, settings, sample_dt, callback).result()
 
 
+def start_data(init: GaitInit, params: ModelParams | None = None
+               ) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """A fresh model and data at the run's start state (touchdown 1, stance hip passive, only
+    the stance foot colliding), without running: for benchmarks of bare ``mj_step``."""
+    params = params or ModelParams()
+    r = _Run(build_model(params), params, init, RunSettings(), None, None)
+    r._start()
+    return r.model, r.data
+
+
 class _Run:
     """One run: the step loop with its events (see the module docstring)."""
 
