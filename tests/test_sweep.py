@@ -212,3 +212,67 @@ def test_sweep_through_an_existing_scheduler_with_two_workers(tmp_path, loopback
     with Client(loopback_cluster) as client:
         ran = client.run(lambda: "slipmj.sweep.batch" in sys.modules)
     assert len(ran) == 2 and all(ran.values())  # both worker processes ran sweep tasks
+
+
+def test_a_worker_killed_mid_sweep_costs_nothing(tmp_path, loopback_cluster):
+    from distributed import Client
+
+    grid_file = tmp_path / "grid.toml"
+    grid_file.write_text(KILL_GRID)
+    out = tmp_path / "out"
+    with Client(loopback_cluster) as client:
+        pids = client.run(os.getpid)  # worker address -> pid
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from slipmj.cli import main; sys.exit(main())",
+         "sweep", "--grid", str(grid_file), "--out", str(out), "--scheduler", loopback_cluster,
+         "--batch", "40", "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (out / "shards").is_dir() and len(list((out / "shards").glob("*.parquet"))) >= 2:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "the sweep ended before a worker could be killed"
+    os.kill(next(iter(pids.values())), signal.SIGKILL)  # one worker dies with its task
+    _stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 0, stderr
+    grid = parse_grid(tomllib.loads(KILL_GRID))
+    assert read_sweep(out).column("point").to_pylist() == list(range(grid.size))
+
+
+def test_ctrl_c_stops_cleanly_and_the_rerun_completes(tmp_path):
+    grid_file = tmp_path / "grid.toml"
+    grid_file.write_text(KILL_GRID)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-c", "import sys; from slipmj.cli import main; sys.exit(main())",
+           "sweep", "--grid", str(grid_file), "--out", str(out), "--workers", "2", "--batch",
+           "40", "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (out / "shards").is_dir() and len(list((out / "shards").glob("*.parquet"))) >= 2:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "the sweep ended before it could be interrupted"
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C sends to the terminal's process group
+    _stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "interrupted" in stderr
+    done = _shard_stats(out / "shards")
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert f"{len(done)} shards already finished" in result.stdout
+    grid = parse_grid(tomllib.loads(KILL_GRID))
+    assert read_sweep(out).column("point").to_pylist() == list(range(grid.size))
+
+
+def test_mujoco_engine_rows_equal_its_simulate_results():
+    pytest.importorskip("mujoco")
+    points = np.array([[1.2, 0.8, 82.0, 0.2, 0.15], [1.0, 0.6, 80.0, 0.2, 0.12]])
+    cols = run_batch(points, first_point=0, model={}, run={"steps": 4}, engine="mujoco")
+    for j, values in enumerate(points):
+        result = simulate(GaitInit(**dict(zip(AXES, values, strict=True))), engine="mujoco",
+                          steps=4)
+        assert cols["outcome"][j] == result.outcome
+        assert cols["steps"][j] == result.n_steps
+        assert cols["energy_drift"][j] == result.energy_drift
