@@ -28,7 +28,8 @@ EVERY_STEP = "step"  # log_dt value: log every physics step (MuJoCo engine)
 @dataclass(frozen=True)
 class VideoOptions:
     """How to render: frame size (px), frame rate (1/s), slow-motion factor (1 = real time),
-    GL backend (None: $MUJOCO_GL, else egl), quality (auto, high, fast) and camera name."""
+    GL backend (None: $MUJOCO_GL, else egl), quality (auto, high, fast), camera name, and how
+    many seconds of simulated time to film from the start (None: the whole run)."""
 
     width: int = DEFAULT_SIZE[0]
     height: int = DEFAULT_SIZE[1]
@@ -37,6 +38,7 @@ class VideoOptions:
     gl: str | None = None
     quality: str = "auto"
     camera: str = "track"
+    duration: float | None = None
 
 
 @dataclass(frozen=True)
@@ -90,9 +92,9 @@ def gait_overlay(traj: Trajectory, model):
             pivot = hip + toward_camera
             for k in range(0, 10, 2):  # five dashes
                 add_connector(scene, start=pivot + direction * lp * k / 9,
-                              end=pivot + direction * lp * (k + 1) / 9, radius=0.008,
+                              end=pivot + direction * lp * (k + 1) / 9, radius=0.012,
                               rgba=PENDULUM_COLOR)
-            add_sphere(scene, center=pivot + direction * lp, radius=0.03, rgba=PENDULUM_COLOR)
+            add_sphere(scene, center=pivot + direction * lp, radius=0.04, rgba=PENDULUM_COLOR)
 
     return overlay
 
@@ -148,7 +150,8 @@ def run_with_outputs(init: GaitInit, *, engine: str = "analytic",
     if video is not None:
         recorder = FrameRecorder(video, model=model, width=opts.width, height=opts.height,
                                  fps=opts.fps, slowmo=opts.slowmo, camera=opts.camera,
-                                 quality=opts.quality, force=force, progress=progress)
+                                 quality=opts.quality, duration=opts.duration, force=force,
+                                 progress=progress)
         # the overlay reads phases and pendulums from samples at least as fine as the frames
         sample_dt = min(sample_dt, max(dt, recorder.frame_dt / 2)) if log is None \
             else sample_dt

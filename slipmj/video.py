@@ -236,14 +236,20 @@ class FrameRecorder:
 
     quality: "high" renders shadows and 4x multisampling; "fast" neither (many times faster on
     a software renderer); "auto" is "fast" on software GL (Mesa llvmpipe), else "high".
+    duration: film only the first ``duration`` s of simulated time (None: the whole run).
     """
 
     def __init__(self, path: str | Path, *, model=None, width: int = DEFAULT_SIZE[0],
                  height: int = DEFAULT_SIZE[1], fps: float = DEFAULT_FPS,
                  slowmo: float = 1.0, camera: str | int = -1, overlay: Overlay | None = None,
-                 quality: str = "auto", force: bool = False, progress: bool | None = None,
-                 ) -> None:
+                 quality: str = "auto", duration: float | None = None, force: bool = False,
+                 progress: bool | None = None) -> None:
         check_video_options(width=width, height=height, fps=fps, slowmo=slowmo)
+        if duration is not None and not (isinstance(duration, (int, float))
+                                         and math.isfinite(duration) and duration > 0):
+            raise ParameterError(f"video duration must be > 0 s of simulated time (or None "
+                                 f"for the whole run), got {duration!r}")
+        self.duration = duration
         if quality not in QUALITIES:
             raise ParameterError(f"video quality must be one of {', '.join(QUALITIES)}, "
                                  f"got {quality!r}")
@@ -318,6 +324,8 @@ class FrameRecorder:
     def __call__(self, model, data) -> None:
         next_t = self._next_frame * self.frame_dt
         if data.time < next_t - 0.5 * model.opt.timestep:
+            return
+        if self.duration is not None and next_t >= self.duration - 1e-9:
             return
         if self._model is None:
             self._open_renderer(model)

@@ -19,6 +19,7 @@ from slipmj.recording import STATE_TOPIC, STEP_TOPIC, read_log
 
 FPS = 30
 STEPS = 3
+VIDEO_SECONDS = 1.0  # of the ~1.3 s run: tests --video-duration
 
 
 def _slipmj(*args, env=None):
@@ -37,7 +38,8 @@ def demo(tmp_path_factory):
                     + probe.stderr.strip().splitlines()[-1])
     out = tmp_path_factory.mktemp("demo") / "out"  # does not exist yet: demo creates it
     done = _slipmj("demo", "--out", str(out), "--steps", str(STEPS), "--size", "160x120",
-                   "--fps", str(FPS), env={"MUJOCO_GL": "egl"})
+                   "--fps", str(FPS), "--video-duration", str(VIDEO_SECONDS),
+                   env={"MUJOCO_GL": "egl"})
     assert done.returncode == 0, done.stderr
     return out, done.stdout
 
@@ -79,7 +81,8 @@ def test_demo_log_is_a_mujoco_log_with_the_mjcf(demo):
     states = [m for _, m in log.messages[STATE_TOPIC]]
     # the MuJoCo engine logs the servo's hip torque on swinging legs
     assert any(abs(m["leg_0"]["hip_torque"]) > 0 for m in states)
-    assert states[-1]["t"] == pytest.approx(results["mujoco"]["end_t"], abs=2e-4)
+    # states every 1 ms up to the end of the run
+    assert 0 <= results["mujoco"]["end_t"] - states[-1]["t"] <= 1e-3 + 1e-9
 
 
 def test_demo_video_matches_the_run(demo):
@@ -90,25 +93,28 @@ def test_demo_video_matches_the_run(demo):
     with av.open(str(out / "run.mp4")) as container:
         stream = container.streams.video[0]
         frames = [f.to_ndarray(format="rgb24") for f in container.decode(stream)]
-    assert len(frames) == math.ceil(end_t * FPS - 1e-9)  # real time, one frame per 1/fps
+    assert end_t > VIDEO_SECONDS
+    # real time, one frame per 1/fps, for the filmed first VIDEO_SECONDS of the run
+    assert len(frames) == math.ceil(VIDEO_SECONDS * FPS - 1e-9) == 30
     assert frames[0].shape == (120, 160, 3)
     assert min(f.std() for f in frames) > 5
 
 
 def test_demo_validation_table(demo):
-    out, _ = demo
+    # slipmj.validation's per-step table of this very run against the analytic one
+    out, stdout = demo
     results = json.loads((out / "result.json").read_text())
     with open(out / "validation.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    quantities = {r["quantity"] for r in rows}
-    assert {"td_t", "to_vy", "lp", "apex_vx", "apex_y"} <= quantities
-    assert len(rows) == STEPS * len(quantities)
+    assert [int(r["step"]) for r in rows] == list(range(1, STEPS + 1))
     for r in rows:
         i = int(r["step"]) - 1
-        a = results["analytic"]["steps"][i][r["quantity"]]
-        m = results["mujoco"]["steps"][i][r["quantity"]]
-        assert float(r["analytic"]) == a and float(r["mujoco"]) == m
-        assert float(r["difference"]) == m - a
+        a, m = results["analytic"]["steps"][i], results["mujoco"]["steps"][i]
+        assert float(r["d_apex_y"]) == m["apex_y"] - a["apex_y"]
+        assert float(r["d_stance"]) == pytest.approx(
+            m["stance_duration"] - a["stance_duration"], abs=1e-15)
+        assert r["gait_ok"] == "1"
+    assert "validation: PASS" in stdout
 
 
 def test_demo_plot_is_a_png(demo):

@@ -1,24 +1,25 @@
 """``slipmj demo --out DIR``: the README's main job.
 
 Runs the paper's 1-step periodic gait (Vx = 1.2 m/s, vy0 = 0.8 m/s, alpha0 = 82 deg,
-phi0 = 0.2 rad, l_p0 = 0.15 m) in MuJoCo and writes into DIR:
+phi0 = 0.2 rad, l_p0 = 0.15 m) for K = 100 steps in MuJoCo and writes into DIR:
 
 - ``run.mcap``: the MCAP log (open in Foxglove: 3D scene and every state field to plot);
-- ``run.mp4``: the offscreen video of the same run;
-- ``validation.csv``: the MuJoCo run's per-step events against the exact analytic engine;
+- ``run.mp4``: the offscreen video of the same run (its first 6 s by default);
+- ``validation.csv``: the MuJoCo run against the exact analytic engine, per step, with
+  :mod:`slipmj.validation`'s differences and targets (issue 3);
 - ``leg_angle.png``: the leg angle over a stride, the paper's Fig. 3, from both engines;
 - ``result.json``: both runs' results (the JSON of ``slipmj simulate --json``);
 
 and prints where each is. Nothing is overwritten without --force; DIR is created if its parent
-exists.
+exists. Exit code 1 if the validation targets are missed (as ``slipmj validate``), after all
+files are written.
 """
 
 from __future__ import annotations
 
 import argparse
-import io
+import dataclasses
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -28,12 +29,10 @@ from slipmj.params import GaitInit, ParameterError, RunSettings
 from slipmj.result import SimResult, Trajectory
 
 REFERENCE_GAIT = GaitInit(speed=1.2, vy0=0.8, attack_deg=82.0, phi0=0.2, lp0=0.15)
-DEFAULT_STEPS = 10
+DEFAULT_STEPS = 100         # K of the paper
+DEFAULT_VIDEO_SECONDS = 6.0  # of simulated time: ~14 steps, quick to render even in software
 FILES = {"log": "run.mcap", "video": "run.mp4", "validation": "validation.csv",
          "plot": "leg_angle.png", "result": "result.json"}
-# Per-step quantities compared between the engines: (StepRecord field, unit).
-COMPARED = (("td_t", "s"), ("to_t", "s"), ("to_vx", "m/s"), ("to_vy", "m/s"),
-            ("lp", "m"), ("apex_vx", "m/s"), ("apex_y", "m"), ("next_td_t", "s"))
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -49,45 +48,25 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=DEFAULT_STEPS,
                    help="steps to run (default %(default)s)")
     add_output_options(p, paths=False)
+    p.set_defaults(video_duration=DEFAULT_VIDEO_SECONDS)
     return p
 
 
-def validation_rows(mujoco: SimResult, analytic: SimResult) -> list[dict]:
-    """Per step and quantity: both engines' values and their difference (MuJoCo - analytic).
+def validation_report(mujoco: SimResult, analytic: SimResult):
+    """slipmj.validation's comparison of the two runs of the reference gait, its targets
+    scaled to the run's length (the 1-step period is required where K is long enough to
+    establish one)."""
+    from slipmj import validation
 
-    slipmj.validation (issue 3) is the full comparison; this is the demo's table of it.
-    """
-    rows = []
-    for a, m in zip(analytic.steps, mujoco.steps, strict=False):
-        for name, unit in COMPARED:
-            va, vm = getattr(a, name), getattr(m, name)
-            diff = None if va is None or vm is None else vm - va
-            rows.append({"step": a.index, "quantity": name, "unit": unit, "analytic": va,
-                         "mujoco": vm, "difference": diff})
-    return rows
-
-
-def validation_csv(rows: list[dict]) -> str:
-    def cell(v):
-        return "" if v is None else (repr(v) if isinstance(v, float) else str(v))
-
-    out = io.StringIO()
-    out.write("step,quantity,unit,analytic,mujoco,difference\n")
-    for r in rows:
-        out.write(",".join(cell(r[k]) for k in ("step", "quantity", "unit", "analytic",
-                                                "mujoco", "difference")) + "\n")
-    return out.getvalue()
-
-
-def validation_summary(rows: list[dict]) -> str:
-    """Largest |difference| per quantity."""
-    lines = [f"{'quantity':<10} {'max |mujoco - analytic|':>24}"]
-    for name, unit in COMPARED:
-        diffs = [abs(r["difference"]) for r in rows
-                 if r["quantity"] == name and r["difference"] is not None]
-        worst = f"{max(diffs):.3e} {unit}" if diffs else "-"
-        lines.append(f"{name:<10} {worst:>24}")
-    return "\n".join(lines)
+    steps = mujoco.settings.steps
+    targets = dataclasses.replace(
+        validation.Targets(), run_steps=steps,
+        compare_steps=min(validation.Targets().compare_steps, steps))
+    period = 1 if steps >= mujoco.settings.window_size + 1 else None
+    gait = validation.ValidationGait("one_step", REFERENCE_GAIT, period=period)
+    return validation.ValidationReport(
+        targets=targets, params=mujoco.params,
+        gaits=(validation.compare(gait, analytic, mujoco, targets),))
 
 
 def stride_of(result: SimResult, leg: int = 0) -> tuple[float, float, float] | None:
@@ -155,7 +134,8 @@ def run(args: argparse.Namespace) -> int:
         check_output_path(path, force=args.force)
     settings = RunSettings(steps=args.steps)
 
-    print(f"running the 1-step gait for {args.steps} steps in MuJoCo (log, video) ...")
+    print(f"running the 1-step gait for {args.steps} steps in MuJoCo (log, video) ...",
+          flush=True)
     done = run_with_outputs(REFERENCE_GAIT, engine="mujoco", settings=settings,
                             log=paths["log"], log_dt=log_dt, scene_dt=args.scene_dt,
                             video=paths["video"], video_options=video_options,
@@ -164,26 +144,25 @@ def run(args: argparse.Namespace) -> int:
 
     sample_dt = float(done.result.trajectory.t[1] - done.result.trajectory.t[0])
     analytic = simulate(REFERENCE_GAIT, settings=settings, sample_dt=sample_dt)
-    rows = validation_rows(done.result, analytic)
-    write_text(paths["validation"], validation_csv(rows), force=args.force)
+    report = validation_report(done.result, analytic)
+    write_text(paths["validation"], report.to_csv(), force=args.force)
     plot_note = plot_leg_angle(done.result, analytic, paths["plot"], force=args.force)
     write_text(paths["result"], json.dumps({"mujoco": done.result.to_dict(),
                                             "analytic": analytic.to_dict()}, indent=2),
                force=args.force)
 
-    m = done.result
     speed = f"{done.render_fps:.1f} frames/s" if done.render_fps else "-"
-    print(f"MuJoCo: {m.outcome} after {m.n_steps} steps (t = {m.end_t:.3f} s); analytic: "
-          f"{analytic.outcome} after {analytic.n_steps} steps")
-    print(validation_summary(rows))
+    filmed = "the whole run" if video_options.duration is None else \
+        f"the first {min(video_options.duration, done.result.end_t):g} s"
+    print(report.table())
     print()
     print(f"log        {paths['log']}  (open in Foxglove; slipmj inspect {paths['log']})")
-    print(f"video      {paths['video']}  ({done.frames} frames at {video_options.fps:g} "
+    print(f"video      {paths['video']}  ({filmed}: {done.frames} frames at "
+          f"{video_options.fps:g} "
           f"fps, {video_options.width}x{video_options.height}, {done.quality} quality, "
           f"rendered at {speed} on {done.gl_renderer})")
-    print(f"validation {paths['validation']}  (per step: analytic, MuJoCo, difference)")
+    print(f"validation {paths['validation']}  (per step: MuJoCo - analytic; "
+          f"{'targets met' if report.ok else 'TARGETS MISSED'})")
     print(f"plot       {paths['plot']}  ({plot_note})")
     print(f"results    {paths['result']}")
-    if not math.isfinite(m.energy_drift):
-        return 1
-    return 0
+    return 0 if report.ok else 1

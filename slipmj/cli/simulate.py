@@ -44,6 +44,9 @@ def add_output_options(p: argparse.ArgumentParser, *, paths: bool = True) -> Non
                      help="video frames per second (default %(default)s)")
     out.add_argument("--slowmo", type=float, default=1.0, metavar="FACTOR",
                      help="slow-motion factor: 1 = real time (default), 4 = four times slower")
+    out.add_argument("--video-duration", type=float, default=None, metavar="S",
+                     help="film only the first S seconds of simulated time (default: all; "
+                          "0 = all)")
     out.add_argument("--gl", choices=GL_BACKENDS, default=None,
                      help="OpenGL backend for offscreen rendering (default: $MUJOCO_GL, else "
                           "egl)")
@@ -71,7 +74,8 @@ def output_settings(args: argparse.Namespace):
         raise ParameterError(f"--size must be WIDTHxHEIGHT in pixels (e.g. 1280x720), got "
                              f"{args.size!r}") from None
     return log_dt, VideoOptions(width=width, height=height, fps=args.fps, slowmo=args.slowmo,
-                                gl=args.gl, quality=args.quality)
+                                gl=args.gl, quality=args.quality,
+                                duration=args.video_duration or None)
 
 
 def run(args: argparse.Namespace) -> int:
