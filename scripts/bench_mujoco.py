@@ -9,6 +9,12 @@ to the bare Python loop (the issue's goal: <= 2, i.e. the controller adds at mos
 
     .venv/bin/python scripts/bench_mujoco.py                # K = 100, 3 repeats
     .venv/bin/python scripts/bench_mujoco.py --steps 20 --repeats 5 --json
+    .venv/bin/python scripts/bench_mujoco.py --error-budget   # the table of models/README.md
+
+--error-budget instead measures what each modelling choice contributes to the disagreement
+with the analytic engine: the 1-step gait (100 steps) with one setting changed at a time from
+the model's, reporting the worst per-step difference over the first 10 steps, the energy
+drift over 100 steps and the energy lost per step (mean slope of the apex energy).
 """
 
 from __future__ import annotations
@@ -53,12 +59,124 @@ def bare_c(n: int) -> float:
     return time.perf_counter() - t0
 
 
+class _FootRadius:
+    """A change made on the spec (the collision bounds must be recompiled), not the model."""
+
+    def __init__(self, radius: float) -> None:
+        self.radius = radius
+
+    def spec(self, spec) -> None:
+        for leg in (0, 1):
+            spec.geom(f"foot_{leg}").size = [self.radius, 0.0, 0.0]
+        spec.geom("floor").pos = [0.0, 0.0, -self.radius]
+
+
+def _geoms(field: str, index: int, value: float):
+    def change(m: mujoco.MjModel) -> None:
+        for leg in (0, 1):
+            getattr(m, field)[m.geom(f"foot_{leg}").id, index] = value
+    return change
+
+
+def _scale_legs(mass_factor: float, armature_factor: float):
+    def change(m: mujoco.MjModel) -> None:
+        for leg in (0, 1):
+            for body in (f"leg_{leg}", f"foot_{leg}"):
+                b = m.body(body).id
+                m.body_mass[b] *= mass_factor
+                m.body_inertia[b] *= mass_factor
+            m.dof_armature[m.joint(f"hip_{leg}").dofadr[0]] *= armature_factor
+        # keep the servo's bandwidth: gains scale with the hip inertia
+        scale = (mass_factor * 1e-5 + armature_factor * 2.5e-5) / 3.5e-5
+        m.actuator_gainprm[:, 0] *= scale
+        m.actuator_biasprm[:, 1:3] *= scale
+    return change
+
+
+def _option(**values):
+    def change(m: mujoco.MjModel) -> None:
+        for k, v in values.items():
+            setattr(m.opt, k, v)
+    return change
+
+
+def _both(*changes):
+    def change(m: mujoco.MjModel) -> None:
+        for c in changes:
+            c(m)
+    return change
+
+
+VARIANTS = (
+    ("model as shipped", None),
+    ("timestep 5e-5 s (contact solref 1e-4)",
+     _both(_option(timestep=5e-5), _geoms("geom_solref", 0, 1e-4))),
+    ("timestep 2e-4 s (contact solref 4e-4)",
+     _both(_option(timestep=2e-4), _geoms("geom_solref", 0, 4e-4))),
+    ("foot radius 1 mm (rolls 10x further)", _FootRadius(1e-3)),
+    ("foot radius 0.01 mm", _FootRadius(1e-5)),
+    ("impratio 1 (friction as soft as the normal)", _option(impratio=1.0)),
+    ("impratio 10", _option(impratio=10.0)),
+    ("contact impedance 0.9999 from zero depth", _geoms("geom_solimp", 0, 0.9999)),
+    ("leg masses x10 (0.02% of M)", _scale_legs(10.0, 1.0)),
+    ("leg masses x100 (0.2% of M)", _scale_legs(100.0, 1.0)),
+    ("hip armature x10", _scale_legs(1.0, 10.0)),
+    ("hip armature x0.1", _scale_legs(1.0, 0.1)),
+    ("integrator RK4", _option(integrator=mujoco.mjtIntegrator.mjINT_RK4)),
+)
+
+
+def error_budget() -> None:
+    import numpy as np
+
+    from slipmj import analytic
+    from slipmj.mujoco_engine import build_model, model_spec
+    from slipmj.validation import DEFAULT_GAITS, Targets, compare
+
+    gait = DEFAULT_GAITS[0]
+    settings = RunSettings(steps=100)
+    reference = analytic.run(gait.init, settings=settings)
+    print(f"Error budget on the 1-step gait {tuple(gait.init.to_dict().values())}: worst "
+          f"difference over steps 1-10 (MuJoCo - analytic), energy over 100 steps")
+    print(f"{'variant':44} {'apex_y mm':>9} {'Vx %':>7} {'stance ms':>9} {'flight ms':>9} "
+          f"{'TD deg':>7} {'drift %':>8} {'dE/step mJ':>10} {'period':>6}")
+    for name, change in VARIANTS:
+        if isinstance(change, _FootRadius):
+            spec = model_spec()
+            change.spec(spec)
+            model = spec.compile()
+        else:
+            model = build_model()
+            if change is not None:
+                change(model)
+        try:
+            m = run(gait.init, settings=settings, model=model)
+        except Exception as err:  # a variant may make MuJoCo warn: that is a result too
+            print(f"{name:44} failed: {err}")
+            continue
+        v = compare(gait, reference, m, Targets())
+        a = v.max_abs
+        p = m.params
+        e = 0.5 * p.mass * m.column("apex_vx") ** 2 + p.mass * p.gravity * m.column("apex_y")
+        ok = ~np.isnan(e)
+        slope = np.polyfit(np.nonzero(ok)[0], e[ok], 1)[0] if ok.sum() > 2 else float("nan")
+        print(f"{name:44} {a['d_apex_y'] * 1e3:9.4f} {a['d_apex_vx_rel'] * 100:7.4f} "
+              f"{a['d_stance'] * 1e3:9.4f} {a['d_flight'] * 1e3:9.4f} "
+              f"{a['d_td_phi_deg']:7.4f} {m.energy_drift * 100:8.4f} {slope * 1e3:10.3f} "
+              f"{m.periodicity.n:>6}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=100, help="K of the closed-loop run")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
+    parser.add_argument("--error-budget", action="store_true",
+                        help="measure each modelling choice's share of the error instead")
     args = parser.parse_args()
+    if args.error_budget:
+        error_budget()
+        return
 
     closed_loop(1)  # load the compiled numba functions (cached on disk) and warm up
     best = {"closed": float("inf"), "python": float("inf"), "c": float("inf")}

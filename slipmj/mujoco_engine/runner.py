@@ -16,6 +16,7 @@ same theta: the error of that is second order in the 1e-4 s step (below 1e-8 m a
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable
 
@@ -109,7 +110,8 @@ class _Samples:
 
 
 def run(init: GaitInit, params: ModelParams | None = None, settings: RunSettings | None = None,
-        *, sample_dt: float | None = None, callback: Callback | None = None) -> SimResult:
+        *, sample_dt: float | None = None, callback: Callback | None = None,
+        model: mujoco.MjModel | None = None) -> SimResult:
     """Run the gait from ``init`` in MuJoCo; the result is built like the analytic engine's.
 
     sample_dt: if given (s; rounded to a whole number of physics steps, at least one), the result
@@ -118,6 +120,8 @@ def run(init: GaitInit, params: ModelParams | None = None, settings: RunSettings
         the run's end (each sample's forces are those MuJoCo computed at that state).
     callback(model, data): called after every physics step (as after ``mj_step``: data's state
         is the new one, its kinematics and forces those computed at the start of the step).
+    model: optionally a model from ``build_model(params)`` that the caller has modified (for
+        perturbation studies or the error budget of models/README.md); it is copied, not changed.
     Raises MujocoWarningError if MuJoCo warns; early ends are outcomes, as for the analytic
     engine.
     """
@@ -125,7 +129,8 @@ def run(init: GaitInit, params: ModelParams | None = None, settings: RunSettings
     settings = settings or RunSettings()
     if not isinstance(init, GaitInit):
         raise ParameterError(f"init must be a slipmj.GaitInit, got {type(init).__name__}")
-    model = build_model(params)
+    # The run switches contact and actuator flags of its model: it gets its own copy.
+    model = build_model(params) if model is None else copy.copy(model)
     return _Run(model, params, init, settings, sample_dt, callback).result()
 
 
