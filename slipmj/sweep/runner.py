@@ -24,6 +24,7 @@ from slipmj.sweep.grid import Grid, default_batch, shard_bounds
 from slipmj.sweep.store import SweepStore, check_same_sweep, read_existing_manifest
 
 ENGINES = ("analytic", "mujoco")
+IN_FLIGHT_PER_WORKER = 4  # tasks queued per worker: keeps every worker busy, bounds memory
 
 
 @dataclass(frozen=True)
@@ -165,7 +166,8 @@ def run_sweep(grid: Grid, directory: str | Path, *, scheduler: str | None = None
         if todo and client is None:
             client = stack.enter_context(dask_client(scheduler=scheduler, workers=workers))
             n_workers = _worker_count(client)
-        report = _compute(client, store, grid, bounds, todo, engine=engine, progress=progress)
+        report = _compute(client, store, grid, bounds, todo, engine=engine, progress=progress,
+                          workers=max(1, n_workers))
     return SweepReport(directory=directory, points=grid.size, shards=len(bounds),
                        skipped=len(bounds) - len(todo), workers=n_workers, batch=batch,
                        **report)
@@ -176,7 +178,9 @@ def _worker_count(client) -> int:
 
 
 def _compute(client, store: SweepStore, grid: Grid, bounds: list[tuple[int, int]],
-             todo: list[int], *, engine: str, progress: bool) -> dict:
+             todo: list[int], *, engine: str, progress: bool, workers: int) -> dict:
+    """Run the ``todo`` shards, writing each as it comes back; a few tasks per worker are in
+    flight at a time, so a huge grid never sits in the scheduler's memory all at once."""
     from distributed import as_completed
     from tqdm import tqdm
 
@@ -187,26 +191,40 @@ def _compute(client, store: SweepStore, grid: Grid, bounds: list[tuple[int, int]
     if todo:
         points = grid.points()
         model, run = grid.params.to_dict(), grid.settings.to_dict()
-        futures = {}
-        for i in todo:
+        pending = iter(todo)
+        shard_of = {}
+
+        def submit_next():
+            i = next(pending, None)
+            if i is None:
+                return None
             a, b = bounds[i]
-            key = f"slipmj-shard-{i}-{store.manifest['fingerprint'][:16]}"
             future = client.submit(run_batch, points[a:b], first_point=a, model=model, run=run,
-                                   engine=engine, key=key)
-            futures[future] = i
+                                   engine=engine,
+                                   key=f"slipmj-shard-{i}-{store.manifest['fingerprint'][:16]}")
+            shard_of[future] = i
+            return future
+
+        first = [f for f in (submit_next() for _ in range(IN_FLIGHT_PER_WORKER * workers)) if f]
+        queue = as_completed(first)
         with tqdm(total=grid.size, initial=grid.size - todo_points, unit="pt", unit_scale=True,
                   disable=not progress, desc="sweep", smoothing=0.1) as bar:
             try:
-                for future in as_completed(futures):
-                    i = futures[future]
+                for future in queue:
+                    i = shard_of.pop(future)
                     columns = future.result()
+                    future.release()
+                    # refill to a few tasks per worker now connected (clusters grow: SLURM
+                    # jobs start late)
+                    target = IN_FLIGHT_PER_WORKER * max(1, _worker_count(client))
+                    while len(shard_of) < target and (nxt := submit_next()) is not None:
+                        queue.add(nxt)
                     store.write_shard(i, columns)
                     outcomes.update(columns["outcome"].tolist())
                     periods.update(int(n) for n in columns["n"] if n > 0)
                     bar.update(len(columns["point"]))
-                    future.release()
             except BaseException:
-                client.cancel(list(futures))
+                client.cancel(list(shard_of))
                 raise
     seconds = time.perf_counter() - start
     return {"computed": len(todo), "computed_points": todo_points, "seconds": seconds,
