@@ -245,3 +245,21 @@ def test_run_settings_reach_the_metadata(tmp_path):
     result = simulate(GAIT, settings=settings, sample_dt=1e-2)
     log = read_log(write_log(result, tmp_path / "r.mcap", state_dt=1e-2), topics=())
     assert json.loads(log.metadata["slipmj.run"]["settings"]) == settings.to_dict()
+
+
+def test_mujoco_log_every_physics_step(tmp_path):
+    path = tmp_path / "mj.mcap"
+    done = _slipmj("simulate", "--engine", "mujoco", *GAIT_FLAGS, "--steps", "1",
+                   "--log", str(path), "--log-dt", "step")
+    assert done.returncode == 0, done.stderr
+    log = read_log(path, topics=(STATE_TOPIC,))
+    assert log.metadata["slipmj.run"]["engine"] == "mujoco"
+    assert "model.xml" in log.attachments
+    dt_ns = round(float(log.metadata["slipmj.run"]["state_dt"]) * 1e9)
+    times = np.array([t for t, _ in log.messages[STATE_TOPIC]])
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_string(log.attachments["model.xml"][1].decode())
+    assert dt_ns == round(model.opt.timestep * 1e9)  # the attached model's physics step
+    assert len(times) > 4000  # one step of the gait is ~0.42 s
+    assert set(np.diff(times)) <= {dt_ns - 1, dt_ns, dt_ns + 1}  # ns rounding of n * dt
