@@ -1,8 +1,9 @@
 """A run with its files: the MCAP log and the offscreen video (``simulate --log/--video``, demo).
 
 Order of work, so that bad input fails before a long run: check every output path (no
-overwrite without force), choose the GL backend and make the GL context (video), run, render
-the video from the states the run's callback kept, then write the log from the result.
+overwrite without force), choose the GL backend and make the GL context (video), open the log
+(``NAME.partial`` with the run's metadata and MJCF), run, render the video from the states the
+run's callback kept, then log the result and rename the log into place.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 
 from slipmj.outputs import check_output_path
 from slipmj.params import GaitInit, ModelParams, ParameterError, RunSettings
-from slipmj.recording import DEFAULT_SCENE_DT, DEFAULT_STATE_DT, write_log
+from slipmj.recording import DEFAULT_SCENE_DT, DEFAULT_STATE_DT, RunLog
 from slipmj.recording.scene import PENDULUM_COLOR, PHASE_COLORS
 from slipmj.result import SimResult, Trajectory
 from slipmj.video import DEFAULT_FPS, DEFAULT_SIZE, FrameRecorder, add_connector, add_sphere
@@ -127,13 +128,21 @@ def run_with_outputs(init: GaitInit, *, engine: str = "analytic",
     if log_dt != EVERY_STEP and not (isinstance(log_dt, (int, float)) and log_dt > 0):
         raise ParameterError(f"log_dt must be > 0 s or 'step', got {log_dt!r}")
 
+    def open_log(stack: contextlib.ExitStack, state_dt: float, mjcf: str | None):
+        # opened before the run: a run that dies leaves NAME.partial with its metadata
+        return None if log is None else stack.enter_context(RunLog(
+            log, engine=engine, init=init, params=params, settings=settings,
+            state_dt=state_dt, scene_dt=scene_dt, mjcf=mjcf, force=force))
+
     if engine != "mujoco":
         from slipmj.api import simulate
 
-        result = simulate(init, engine=engine, params=params, settings=settings,
-                          sample_dt=log_dt if log is not None else None)
-        if log is not None:
-            write_log(result, log, force=force, state_dt=float(log_dt), scene_dt=scene_dt)
+        with contextlib.ExitStack() as stack:
+            run_log = open_log(stack, float(log_dt), None)
+            result = simulate(init, engine=engine, params=params, settings=settings,
+                              sample_dt=log_dt if log is not None else None)
+            if run_log is not None:
+                run_log.write_result(result)
         return HeadlessRun(result=result, log=None if log is None else Path(log))
 
     recorder = None
@@ -155,16 +164,19 @@ def run_with_outputs(init: GaitInit, *, engine: str = "analytic",
         # the overlay reads phases and pendulums from samples at least as fine as the frames
         sample_dt = min(sample_dt, max(dt, recorder.frame_dt / 2)) if log is None \
             else sample_dt
-    with recorder if recorder is not None else contextlib.nullcontext():
+    with contextlib.ExitStack() as stack:
+        if recorder is not None:
+            stack.enter_context(recorder)  # makes the GL context: fails before the run
+        run_log = open_log(stack, sample_dt,
+                           mujoco_engine.model_xml(params) if log is not None else None)
         result = mujoco_engine.run(init, params, settings,
                                    sample_dt=sample_dt if (log or video) else None,
                                    callback=recorder)
         if recorder is not None:
             recorder.overlay = gait_overlay(result.trajectory, recorder.model)
             recorder.finish(result.end_t)
-    if log is not None:
-        write_log(result, log, force=force, state_dt=sample_dt, scene_dt=scene_dt,
-                  mjcf=mujoco_engine.model_xml(params))
+        if run_log is not None:
+            run_log.write_result(result)
     return HeadlessRun(
         result=result, log=None if log is None else Path(log),
         video=None if video is None else Path(video),
