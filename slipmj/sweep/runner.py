@@ -117,9 +117,11 @@ def dask_client(*, scheduler: str | None, workers: int | None) -> Iterator[objec
     if n < 1:
         raise ParameterError(f"workers must be >= 1, got {n}")
     warm_engine_cache()
-    # Processes, not threads: the engine holds the GIL. No dashboard: nothing to serve.
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=40) as cluster, \
+    # Processes, not threads: the engine holds the GIL. Loopback only, and no dashboard; its
+    # HTTP server (health checks) takes any free port rather than the shared default 8787.
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+                      silence_logs=40) as cluster, \
             Client(cluster) as client:
         yield client
 
