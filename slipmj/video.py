@@ -3,10 +3,10 @@
 The pipeline needs only a model and a per-physics-step callback: :class:`FrameRecorder` is
 called as ``recorder(model, data)`` after every physics step and keeps the state whenever the
 simulated time reaches the next frame time; it renders those states when the run is done.
-Frame k shows simulated time ``k / (fps * slowmo)``
-(real time for slowmo = 1; slowmo = 4 plays four times slower), one frame for each such time
-before the end of the run: a run of T seconds makes ``ceil(T * slowmo * fps)`` frames, a video
-``T * slowmo`` seconds long (to within a frame).
+Frame k shows simulated time ``k / (fps * slowmo)`` (real time for slowmo = 1; slowmo = 4
+plays four times slower), one frame for each such time before the end of the run: a run of
+T seconds makes ``ceil(T * slowmo * fps)`` frames, a video ``T * slowmo`` seconds long (to
+within a frame).
 
 MuJoCo picks its GL backend from ``MUJOCO_GL`` when it is first imported, so
 :func:`select_gl` must run before anything imports mujoco; slipmj defaults to ``egl`` unless
@@ -370,11 +370,15 @@ class FrameRecorder:
             self._renderer.close()
             self._renderer = None
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def close(self, exc: BaseException | None = None) -> None:
+        """Release the GL context; a video not yet finished is discarded (no file is left)."""
         self._close_renderer()
         if self._video is not None:
             video, self._video = self._video, None
             if exc is None:
                 exc = RuntimeError("the recorder was closed without finish(end_t)")
             video.__exit__(type(exc), exc, None)
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close(exc)
