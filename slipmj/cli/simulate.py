@@ -44,9 +44,9 @@ def add_output_options(p: argparse.ArgumentParser, *, paths: bool = True) -> Non
                      help="video frames per second (default %(default)s)")
     out.add_argument("--slowmo", type=float, default=1.0, metavar="FACTOR",
                      help="slow-motion factor: 1 = real time (default), 4 = four times slower")
-    out.add_argument("--video-duration", type=float, default=None, metavar="S",
-                     help="film only the first S seconds of simulated time (default: all; "
-                          "0 = all)")
+    out.add_argument("--video-duration", type=float, default=0.0, metavar="S",
+                     help="film only the first S seconds of simulated time (0 = the whole "
+                          "run; default %(default)g)")
     out.add_argument("--gl", choices=GL_BACKENDS, default=None,
                      help="OpenGL backend for offscreen rendering (default: $MUJOCO_GL, else "
                           "egl)")
