@@ -142,13 +142,17 @@ def test_demo_missing_parent_folder(tmp_path):
     assert "its parent" in done.stderr and "does not exist" in done.stderr
 
 
-def test_video_without_gl_is_a_clear_error_and_no_file(tmp_path):
+@pytest.mark.parametrize("env", [{"MUJOCO_GL": "osmesa"},
+                                 {"MUJOCO_GL": "egl", "MUJOCO_EGL_DEVICE_ID": "999"}],
+                         ids=["osmesa", "egl-no-such-device"])
+def test_video_without_gl_is_a_clear_error_and_no_file(tmp_path, env):
     target = tmp_path / "run.mp4"
     done = _slipmj("simulate", "--engine", "mujoco", "--speed", "1.2", "--vy0", "0.8",
                    "--attack", "82", "--phi0", "0.2", "--lp0", "0.15", "--steps", "1",
-                   "--video", str(target), "--size", "64x48", env={"MUJOCO_GL": "osmesa"})
+                   "--video", str(target), "--log", str(tmp_path / "run.mcap"),
+                   "--size", "64x48", env=env)
     if done.returncode == 0:
-        pytest.skip("OSMesa works on this machine, so no GL failure can be staged with it")
+        pytest.skip(f"{env} renders on this machine, so no GL failure can be staged with it")
     assert done.returncode == 2, done.stderr
     assert "cannot create an OpenGL context" in done.stderr
     assert "egl" in done.stderr and "osmesa" in done.stderr and "glfw" in done.stderr

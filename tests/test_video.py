@@ -142,7 +142,18 @@ def test_overlay_geoms_are_drawn(rendered):
     assert red(plain[0]) < 20
 
 
-def test_missing_gl_is_a_clear_error_and_leaves_no_file(tmp_path):
+# Two ways no GL context can be made: OSMesa without libOSMesa, and EGL asked for a device
+# that does not exist (this one can be staged on any machine).
+NO_GL = [
+    pytest.param({"MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa"}, "MUJOCO_GL=osmesa",
+                 id="osmesa"),
+    pytest.param({"MUJOCO_GL": "egl", "MUJOCO_EGL_DEVICE_ID": "999"}, "MUJOCO_GL=egl",
+                 id="egl-no-such-device"),
+]
+
+
+@pytest.mark.parametrize(("env", "named"), NO_GL)
+def test_missing_gl_is_a_clear_error_and_leaves_no_file(tmp_path, env, named):
     code = textwrap.dedent(f'''
         import sys
         from slipmj.video import FrameRecorder, RenderError
@@ -156,12 +167,12 @@ def test_missing_gl_is_a_clear_error_and_leaves_no_file(tmp_path):
             print(err)
             sys.exit(3)
     ''')
-    done = _python(code, env={"MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa"})
+    done = _python(code, env=env)
     if done.returncode == 0:
-        pytest.skip("OSMesa works on this machine, so no GL failure can be staged with it")
+        pytest.skip(f"{named} works on this machine, so no GL failure can be staged with it")
     assert done.returncode == 3, done.stderr
     message = done.stdout
-    assert "MUJOCO_GL=osmesa" in message
+    assert named in message
     for backend in ("egl", "osmesa", "glfw"):
         assert backend in message
     assert list(tmp_path.iterdir()) == []
