@@ -88,3 +88,19 @@ def test_normal_end_writes_summary_and_removes_partial(tmp_path):
         summary = make_reader(f).get_summary()
     assert summary is not None and summary.statistics.message_count > 0
     assert summary.chunk_indexes
+
+
+def test_a_run_that_raises_keeps_a_finished_partial(tmp_path):
+    from slipmj.recording import RunLog
+
+    target = tmp_path / "run.mcap"
+    result = simulate(GAIT, steps=2, sample_dt=1e-3)
+    with pytest.raises(KeyboardInterrupt), RunLog(
+            target, engine="analytic", init=GAIT, params=result.params,
+            settings=result.settings) as log:
+        log.write_states(result.trajectory)
+        raise KeyboardInterrupt  # Ctrl-C mid-run
+    assert not target.exists()
+    contents = read_log(partial_path(target))
+    assert contents.complete  # the summary was still written, under the .partial name
+    assert contents.channels[STATE_TOPIC].count == len(result.trajectory.t)
