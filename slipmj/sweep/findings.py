@@ -141,6 +141,7 @@ class Finding:
     measured: tuple[str, ...]
     test: str
     verdict: str  # "agrees", "partly agrees", "disagrees", "not measured"
+    differs: tuple[str, ...] = ()  # what fails the test, in words
 
 
 def _r(stats: Mapping[str, float] | None, key: str, spec: str = ".3f") -> str:
@@ -172,14 +173,28 @@ def findings(m: Mapping[str, Any]) -> list[Finding]:
             f"{_r(one['vx_mean'], 'max', '.2f')} m/s (5-95 %: {_r(one['vx_mean'], 'p5', '.2f')}"
             f"-{_r(one['vx_mean'], 'p95', '.2f')} m/s).",
             f"{band['count']} of them run at 1.2-1.6 m/s, with l_p_bar from "
-            f"{_r(band['lp_mean'], 'min')} to {_r(band['lp_mean'], 'max')} m.",
+            f"{_r(band['lp_mean'], 'min')} to {_r(band['lp_mean'], 'max')} m; the other "
+            f"{one['count'] - band['count']} run slower or faster (the paper does not say "
+            "1-step gaits exist only in that band).",
             f"l_p_bar: 1-step up to {_r(one['lp_mean'], 'max')} m (median "
             f"{_r(one['lp_mean'], 'median')}), n > 1 up to {_r(multi_lp, 'max')} m (median "
             f"{_r(multi_lp, 'median')}); y_a_bar: 1-step up to {_r(one['ya_mean'], 'max')} m, "
             f"n > 1 up to {_r(multi_ya, 'max')} m.",
         )
+        differs = []
+        if not wide:
+            differs.append("the 1-step gaits at 1.2-1.6 m/s do not span 0.05 m of l_p_bar")
+        if not lower:
+            differs.append("the 1-step gaits reach as high an l_p_bar or y_a_bar as the n > 1 "
+                           "gaits")
+        if lower and not lower_median:
+            differs.append(
+                "only the upper end of the 1-step gaits is lower: over most of the l_p_bar "
+                f"range 1-step and n > 1 gaits coexist (medians {one['lp_mean']['median']:.3f} "
+                f"and {multi_lp['median']:.3f} m), so 1-step gaits are not confined to the "
+                "lower pendulum lengths")
     else:
-        verdict, measured = "disagrees", ("no 1-step gait found",)
+        verdict, measured, differs = "disagrees", ("no 1-step gait found",), []
     out.append(Finding(
         "1-step gaits: speed range, pendulum lengths, apex heights (Figs. 6, 7)",
         "1-step periodic running between about 1.2 and 1.6 m/s over a large range of pendulum "
@@ -188,7 +203,7 @@ def findings(m: Mapping[str, Any]) -> list[Finding]:
         "agrees if 1-step gaits at 1.2-1.6 m/s span >= 0.05 m of l_p_bar, the 1-step gaits' "
         "largest l_p_bar and y_a_bar are below those of n > 1 and their median l_p_bar is "
         "more than 0.01 m below that of n > 1; partly if only some of this holds.",
-        verdict))
+        verdict, tuple(differs)))
 
     # 2. Apex height rises roughly linearly with mean pendulum length.
     fit = m.get("ya_lp_fit")
@@ -213,10 +228,19 @@ def findings(m: Mapping[str, Any]) -> list[Finding]:
                          for k, v in c.items())
         return f"{name} ({grp['count']}): Pearson correlation with l_p_bar of {text}"
     verdicts = []
-    for grp in (one, g.get("all")):
+    differs = []
+    for label, grp in (("the 1-step gaits", one), ("all periodic gaits", g.get("all"))):
         if grp and None not in (grp["corr_energy_lp"], grp["corr_vx_lp"], grp["corr_ya_lp"]):
-            verdicts.append((grp["corr_energy_lp"] < -0.3, grp["corr_vx_lp"] < -0.3,
-                             grp["corr_ya_lp"] > 0.3))
+            checks = (grp["corr_energy_lp"] < -0.3, grp["corr_vx_lp"] < -0.3,
+                      grp["corr_ya_lp"] > 0.3)
+            verdicts.append(checks)
+            names = ("energy falls", "speed falls", "apex height rises")
+            failed = [n for n, ok in zip(names, checks, strict=True) if not ok]
+            if failed:
+                differs.append(
+                    f"for {label}, the trend '{' and '.join(failed)} with l_p' is weak "
+                    f"or absent (corr(E, l_p) = {grp['corr_energy_lp']:+.2f}, corr(Vx, l_p) = "
+                    f"{grp['corr_vx_lp']:+.2f})" + _multi_trend(multi))
     if verdicts:
         verdict = "agrees" if all(all(v) for v in verdicts) else \
             "partly agrees" if any(any(v) for v in verdicts) else "disagrees"
@@ -232,7 +256,7 @@ def findings(m: Mapping[str, Any]) -> list[Finding]:
          f"{_r(g.get('all') and g['all']['energy'], 'max', '.0f')} J."),
         "agrees if, for the 1-step gaits and for all periodic gaits, corr(E, l_p) < -0.3, "
         "corr(Vx, l_p) < -0.3 and corr(y_a, l_p) > 0.3; partly if only some hold.",
-        verdict))
+        verdict, tuple(differs)))
 
     # 4. No 2-step gait; for n > 2 corr(Vx, l_p) close to -1.
     n2 = m["sweep"]["periods"].get(2, m["sweep"]["periods"].get("2", 0))
@@ -303,6 +327,14 @@ def findings(m: Mapping[str, Any]) -> list[Finding]:
     return out
 
 
+def _multi_trend(multi: Mapping[str, Any] | None) -> str:
+    c = multi and multi["corr_energy_lp"]
+    if c is None or c < 0:
+        return ""
+    return (f"; for the n > 1 gaits alone, E rises with l_p (corr {c:+.2f}): the most energetic "
+            "periodic gaits are multi-step gaits with long pendulums")
+
+
 def reproduction_markdown(m: Mapping[str, Any], *, figures: str = "reproduction/figures",
                           timing: Mapping[str, Any] | None = None) -> str:
     """REPRODUCTION.md from the measured numbers (``figures``: where the PNGs are)."""
@@ -312,7 +344,9 @@ def reproduction_markdown(m: Mapping[str, Any], *, figures: str = "reproduction/
         f"{a} {v['low']:g}-{v['high']:g}" if isinstance(v, Mapping) else
         f"{a} {{{', '.join(f'{x:g}' for x in v)}}}" for a, v in grid["axes"].items())
     sample = grid.get("sample")
-    how = (f"{sample['count']} points of a scrambled {sample['method']} sample (seed "
+    method = {"sobol": "scrambled Sobol", "random": "uniform random"}[sample["method"]] \
+        if sample else ""
+    how = (f"{sample['count']} points of a {method} sample (seed "
            f"{sample['seed']})" if sample else f"the full product, {grid['size']} points")
     run = sw["run"]
     lines = [
@@ -351,6 +385,7 @@ def reproduction_markdown(m: Mapping[str, Any], *, figures: str = "reproduction/
         lines += ["", f"### {i}. {f.title}: {f.verdict}", "", f"- Paper: {f.paper}"]
         lines += [f"- Measured: {x}" for x in f.measured]
         lines.append(f"- Test: {f.test}")
+        lines += [f"- Where it differs: {x}." for x in f.differs]
     lines += ["", "## Beyond the six findings", ""]
     lines += _extra_notes(m)
     lines += ["", "## Figures", ""]
@@ -365,7 +400,7 @@ def reproduction_markdown(m: Mapping[str, Any], *, figures: str = "reproduction/
     ):
         lines.append(f"- {caption}: [{name}.png]({figures}/{name}.png) "
                      f"([PDF]({figures}/{name}.pdf))")
-    lines += ["", "To reproduce (about 3-4 minutes on 2 cores):", "", "```bash",
+    lines += ["", "To reproduce (about 2-3 minutes on 2 cores):", "", "```bash",
               "slipmj reproduce", "```", ""]
     return "\n".join(lines)
 
@@ -390,7 +425,7 @@ def _extra_notes(m: Mapping[str, Any]) -> list[str]:
     if a["v1_over_v0_with_fixed_point_min"] is not None:
         lo, hi, count = a["ratios_tried"]
         notes.append(
-            f"- Appendix A (eq. 12 with v0 = 1, v1/v0 = {lo:g}-{hi:g} in {count} steps): a real "
+            f"- Appendix A (eq. 12 with v0 = 1, v1/v0 = {lo:g}-{hi:g}, {count} values): a real "
             f"fixed point exists only for v1/v0 >= {a['v1_over_v0_with_fixed_point_min']:.2f} "
             "(below, the right-hand side eventually turns negative: the model falls); 400 "
             f"iterations reach it (to 1e-9) in {a['converged_in_400']} of those "
