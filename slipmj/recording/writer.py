@@ -209,13 +209,13 @@ class RunLog:
         """
         pending = list(pending)
         k = 0
-        for t_ns, state, feet, phases, pend, lp in _state_rows(traj):
+        for t_ns, state, i, scene_inputs in _state_rows(traj):
             while k < len(pending) and pending[k][0] <= t_ns:
                 self._emit(pending[k][1], pending[k][0], pending[k][2])
                 k += 1
             self._emit(STATE_TOPIC, t_ns, state)
             if t_ns >= self._next_scene_ns:
-                com = (state["com"]["x"], state["com"]["y"])
+                com, feet, phases, pend, lp = scene_inputs(i)
                 self._emit(TF_TOPIC, t_ns, scene.frame_transforms(t_ns, com))
                 self._emit(SCENE_TOPIC, t_ns, scene.body_update(
                     t_ns, com=com, feet=feet, phases=phases, pendulum_angles=pend, lp=lp))
@@ -252,38 +252,54 @@ class RunLog:
 # ---- message payloads ---------------------------------------------------------------------
 
 def _state_rows(traj: Trajectory):
-    """Yield (t_ns, state message, feet, phases, pendulum angles, lp) per sample.
+    """Yield (t_ns, state message, scene inputs) per sample; scene inputs is a function giving
+    (com, feet, phases, pendulum angles, lp) for the 3D scene, evaluated only on scene frames.
 
-    Arrays are turned into lists first: building dicts from Python floats is several times
-    faster than indexing numpy arrays element by element.
+    Columns are turned into lists first (building dicts from Python floats is several times
+    faster than indexing numpy arrays), and phases are worked out for all rows at once. NaN
+    (phi_ref of the stance leg, say) is logged as null: orjson writes NaN as null.
     """
     n = len(traj.t)
     length = traj.leg_length
     foot_x = (traj.com[:, :1] - length * np.sin(traj.phi)).tolist()
     foot_y = (traj.com[:, 1:2] - length * np.cos(traj.phi)).tolist()
-    zeros = np.zeros((n, 2))
-    torque = (traj.hip_torque if traj.hip_torque is not None else zeros).tolist()
-    ref = (traj.phi_ref if traj.phi_ref is not None else np.full((n, 2), np.nan)).tolist()
+    torque = (traj.hip_torque if traj.hip_torque is not None else np.zeros((n, 2))).tolist()
+    ref_arr = traj.phi_ref if traj.phi_ref is not None else np.full((n, 2), np.nan)
+    ref = ref_arr.tolist()
     grf = traj.grf.tolist() if traj.grf is not None else [[None, None]] * n
-    cols = (traj.t.tolist(), traj.com.tolist(), traj.com_vel.tolist(), traj.phi.tolist(),
-            traj.phidot.tolist(), length.tolist(), traj.stance_leg.tolist(),
-            traj.front_leg.tolist(), torque, ref, grf, traj.lp.tolist(), traj.energy.tolist(),
-            foot_x, foot_y)
-    for (t, com, vel, phi, w, ll, stance, front, tau, pref, f, lp, e, fx, fy) in zip(
-            *cols, strict=True):
-        phases = ["stance" if leg == stance else "swing_front" if leg == front
-                  else "swing_hind" for leg in (0, 1)]
-        legs = [{"angle": phi[i], "angular_velocity": w[i], "length": ll[i],
-                 "phase": phases[i], "phase_code": schemas.PHASES.index(phases[i]),
-                 "hip_torque": tau[i], "phi_ref": _clean(pref[i]),
-                 "foot_x": fx[i], "foot_y": fy[i]} for i in (0, 1)]
-        state = {"t": t, "com": {"x": com[0], "y": com[1]},
-                 "com_vel": {"x": vel[0], "y": vel[1]}, "stance_leg": stance,
-                 "front_leg": front, "leg_0": legs[0], "leg_1": legs[1],
-                 "grf": {"x": _clean(f[0]), "y": _clean(f[1])}, "lp": lp, "energy": e}
-        pend = [None if phases[i] == "stance" else
-                (pref[i] if pref[i] == pref[i] else phi[i]) for i in (0, 1)]
-        yield (to_ns(t), state, [(fx[0], fy[0]), (fx[1], fy[1])], phases, pend, lp)
+    # phase code per leg: 0 stance, 1 swinging and landing next (front), 2 the other swinging
+    codes = [np.where(traj.stance_leg == leg, 0, np.where(traj.front_leg == leg, 1, 2))
+             for leg in (0, 1)]
+    code0, code1 = codes[0].tolist(), codes[1].tolist()
+    phases = schemas.PHASES
+    # the pendulum drawn for a swinging leg: its reference angle (its own angle if none)
+    pend = np.where(np.isnan(ref_arr), traj.phi, ref_arr).tolist()
+    com_l, vel_l, phi_l = traj.com.tolist(), traj.com_vel.tolist(), traj.phi.tolist()
+    w_l, len_l, lp_l = traj.phidot.tolist(), length.tolist(), traj.lp.tolist()
+    t_l, e_l = traj.t.tolist(), traj.energy.tolist()
+    stance_l, front_l = traj.stance_leg.tolist(), traj.front_leg.tolist()
+
+    def scene_inputs(i: int):
+        c = (code0[i], code1[i])
+        return (tuple(com_l[i]), [(foot_x[i][0], foot_y[i][0]), (foot_x[i][1], foot_y[i][1])],
+                [phases[c[0]], phases[c[1]]],
+                [None if c[leg] == 0 else pend[i][leg] for leg in (0, 1)], lp_l[i])
+
+    for i in range(n):
+        com, vel, phi, w, ll = com_l[i], vel_l[i], phi_l[i], w_l[i], len_l[i]
+        tau, pref, fx, fy, c0, c1 = torque[i], ref[i], foot_x[i], foot_y[i], code0[i], code1[i]
+        state = {
+            "t": t_l[i], "com": {"x": com[0], "y": com[1]},
+            "com_vel": {"x": vel[0], "y": vel[1]}, "stance_leg": stance_l[i],
+            "front_leg": front_l[i],
+            "leg_0": {"angle": phi[0], "angular_velocity": w[0], "length": ll[0],
+                      "phase": phases[c0], "phase_code": c0, "hip_torque": tau[0],
+                      "phi_ref": pref[0], "foot_x": fx[0], "foot_y": fy[0]},
+            "leg_1": {"angle": phi[1], "angular_velocity": w[1], "length": ll[1],
+                      "phase": phases[c1], "phase_code": c1, "hip_torque": tau[1],
+                      "phi_ref": pref[1], "foot_x": fx[1], "foot_y": fy[1]},
+            "grf": {"x": grf[i][0], "y": grf[i][1]}, "lp": lp_l[i], "energy": e_l[i]}
+        yield to_ns(t_l[i]), state, i, scene_inputs
 
 
 def _event(t: float, kind: str, step: int, leg: int | None, **values: Any):
