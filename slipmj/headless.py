@@ -171,7 +171,7 @@ def run_with_outputs(init: GaitInit, *, engine: str = "analytic",
                            mujoco_engine.model_xml(params) if log is not None else None)
         result = mujoco_engine.run(init, params, settings,
                                    sample_dt=sample_dt if (log or video) else None,
-                                   callback=recorder)
+                                   callback=recorder, model=model)  # (copied by the run)
         if recorder is not None:
             recorder.overlay = gait_overlay(result.trajectory, recorder.model)
             recorder.finish(result.end_t)
