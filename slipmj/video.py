@@ -218,6 +218,16 @@ def add_sphere(scene, *, center: np.ndarray, radius: float,
     scene.ngeom += 1
 
 
+def _gl_renderer_name() -> str:
+    """GL_RENDERER of the current context ("unknown" if it cannot be asked)."""
+    try:
+        from OpenGL import GL
+
+        return GL.glGetString(GL.GL_RENDERER).decode(errors="replace")
+    except Exception:  # only a label: rendering itself works
+        return "unknown"
+
+
 QUALITIES = ("auto", "high", "fast")
 _SOFTWARE_GL = ("llvmpipe", "softpipe", "swrast", "software")
 
@@ -306,9 +316,7 @@ class FrameRecorder:
         try:
             self._renderer = mujoco.Renderer(model, self.height, self.width)
             self._renderer.render()  # makes the context current: now it can be asked about
-            from OpenGL import GL
-
-            self.gl_renderer = GL.glGetString(GL.GL_RENDERER).decode(errors="replace")
+            self.gl_renderer = _gl_renderer_name()
             if self.quality == "auto":
                 software = any(w in self.gl_renderer.lower() for w in _SOFTWARE_GL)
                 self.quality = "fast" if software else "high"
