@@ -54,6 +54,26 @@ def in_process_baseline(grid, count: int) -> dict[str, float]:
             "engine_steps_per_s": steps / engine}
 
 
+def _plain_batch(args) -> int:
+    points, model, run = args
+    return len(run_batch(points, first_point=0, model=model, run=run)["point"])
+
+
+def plain_processes(grid, count: int, workers: int) -> float:
+    """Points/s of ``workers`` plain processes (no Dask) splitting ``count`` points: the
+    machine's own ceiling for the Dask numbers."""
+    import multiprocessing
+
+    points = grid.points()[:count]
+    parts = np.array_split(points, 8 * workers)
+    jobs = [(p, grid.params.to_dict(), grid.settings.to_dict()) for p in parts]
+    with multiprocessing.get_context("spawn").Pool(workers) as pool:
+        pool.map(_plain_batch, [(points[:10], *jobs[0][1:])] * workers)  # import + cache load
+        start = time.perf_counter()
+        done = sum(pool.map(_plain_batch, jobs, chunksize=1))
+        return done / (time.perf_counter() - start)
+
+
 def one_sweep(grid, workers: int) -> dict[str, float]:
     """One real sweep into a fresh directory; CPU time of the worker processes included."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -99,6 +119,13 @@ def main() -> None:
           f"({1e6 / base['engine_steps_per_s']:.1f} us/step)")
     results = {"baseline": base, "cores": cores, "points": grid.size, "runs": []}
     counts = [int(w) for w in args.workers.split(",")]
+    plain = {w: plain_processes(grid, min(args.baseline_points * 2, grid.size), w)
+             for w in counts}
+    results["plain_processes_points_per_s"] = plain
+    print("plain processes, no Dask (the machine's ceiling): " + ", ".join(
+        f"{w}: {rate:.0f} points/s" for w, rate in plain.items())
+        + (f"; {counts[-1]} vs 1: {plain[counts[-1]] / plain[1]:.2f}x" if 1 in plain
+           and counts[-1] != 1 else ""))
     best: dict[int, dict] = {}
     for repeat in range(args.repeats):  # interleaved, best of each: other load is not ours
         for workers in counts:
@@ -130,10 +157,11 @@ def main() -> None:
         run["projected_full_grid_s"] = full_size / run["points_per_s"]
         print(f"  projected for the full grid ({full_size} points) on {run['workers']} "
               f"worker(s): {run['projected_full_grid_s']:.0f} s")
-    if one:
-        overhead = one["points_per_s"] * base["batch_s_per_point"]
-        print(f"Dask overhead on 1 worker: {100 * (1 - overhead):.1f} % of its time "
-              "(1 - 1-worker rate / in-process rate)")
+    for run in results["runs"]:
+        ratio = run["points_per_s"] / plain[run["workers"]]
+        run["vs_plain_processes"] = ratio
+        print(f"Dask sweep vs plain processes, {run['workers']} worker(s): {100 * ratio:.0f} % "
+              "of their rate (includes shard writing and task scheduling)")
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
 
