@@ -46,7 +46,7 @@
         <default class="foot">
           <geom type="sphere" size="1e-4" contype="1" conaffinity="1" condim="3" group="2"
                 priority="1" friction="2 0.005 0.0001" solref="2e-4 1"
-                solimp="0.99 0.9999 1e-4"
+                solimp="0.999 0.9999 1e-4"
                 rgba="0.8 0.3 0.2 1"/>
         </default>
         <default class="foot_visual">

@@ -117,6 +117,7 @@ VARIANTS = (
     ("foot radius 0.01 mm", _FootRadius(1e-5)),
     ("impratio 1 (friction as soft as the normal)", _option(impratio=1.0)),
     ("impratio 10", _option(impratio=10.0)),
+    ("contact impedance 0.99 at zero depth", _geoms("geom_solimp", 0, 0.99)),
     ("contact impedance 0.9999 from zero depth", _geoms("geom_solimp", 0, 0.9999)),
     ("leg masses x10 (0.02% of M)", _scale_legs(10.0, 1.0)),
     ("leg masses x100 (0.2% of M)", _scale_legs(100.0, 1.0)),
@@ -139,7 +140,8 @@ def error_budget() -> None:
     print(f"Error budget on the 1-step gait {tuple(gait.init.to_dict().values())}: worst "
           f"difference over steps 1-10 (MuJoCo - analytic), energy over 100 steps")
     print(f"{'variant':44} {'apex_y mm':>9} {'Vx %':>7} {'stance ms':>9} {'flight ms':>9} "
-          f"{'TD deg':>7} {'drift %':>8} {'dE/step mJ':>10} {'period':>6}")
+          f"{'TD deg':>7} {'drift %':>8} {'dE/step mJ':>10} {'period':>6} "
+          f"{'step 1: stance ms':>17} {'Vx %':>7}")
     for name, change in VARIANTS:
         if isinstance(change, _FootRadius):
             spec = model_spec()
@@ -163,7 +165,8 @@ def error_budget() -> None:
         print(f"{name:44} {a['d_apex_y'] * 1e3:9.4f} {a['d_apex_vx_rel'] * 100:7.4f} "
               f"{a['d_stance'] * 1e3:9.4f} {a['d_flight'] * 1e3:9.4f} "
               f"{a['d_td_phi_deg']:7.4f} {m.energy_drift * 100:8.4f} {slope * 1e3:10.3f} "
-              f"{m.periodicity.n:>6}")
+              f"{m.periodicity.n:>6} {v.rows[0]['d_stance'] * 1e3:17.4f} "
+              f"{v.rows[0]['d_apex_vx_rel'] * 100:7.4f}")
 
 
 def main() -> None:
