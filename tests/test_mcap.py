@@ -55,13 +55,47 @@ def test_topics_with_json_schemas_named_as_foxglove_expects(logged):
         assert channel.schema["type"] == "object"
 
 
+_FOXGLOVE_TYPES = {"boolean", "string", "number", "integer", "object", "array"}
+
+
+def _outside_foxglove_subset(schema, where="$"):
+    """Places where a schema leaves the JSON Schema subset Foxglove turns into message
+    definitions (it rejects the whole channel otherwise): a single supported type per field,
+    properties on every object, typed array items, oneOf only of numeric constants."""
+    problems = []
+    if schema.get("type") != "object" or not isinstance(schema.get("properties"), dict):
+        return [f"{where}: an object with properties is required"]
+    for name, field in schema["properties"].items():
+        path = f"{where}.{name}"
+        if "oneOf" in field:
+            if not all(isinstance(alt.get("const"), (int, float)) for alt in field["oneOf"]):
+                problems.append(f"{path}: oneOf must list numeric constants")
+            continue
+        kind = field.get("type")
+        if kind not in _FOXGLOVE_TYPES:
+            problems.append(f"{path}: unsupported type {kind!r}")
+        elif kind == "object":
+            problems += _outside_foxglove_subset(field, path)
+        elif kind == "array":
+            items = field.get("items", {})
+            if items.get("type") not in _FOXGLOVE_TYPES - {"array"}:
+                problems.append(f"{path}[]: unsupported item type {items.get('type')!r}")
+            elif items["type"] == "object":
+                problems += _outside_foxglove_subset(items, f"{path}[]")
+    return problems
+
+
+def test_schemas_keep_to_what_foxglove_can_parse(logged):
+    _, log = logged
+    for topic, channel in log.channels.items():
+        assert _outside_foxglove_subset(channel.schema) == [], topic
+
+
 def _undeclared(message, schema, where=""):
     """Message fields that the JSON schema does not declare (recursively)."""
     missing = []
     if isinstance(message, dict):
-        props = schema.get("properties")
-        if props is None:  # free-form object (event values)
-            return []
+        props = schema.get("properties", {})
         for key, value in message.items():
             if key not in props:
                 missing.append(f"{where}.{key}")

@@ -4,6 +4,12 @@ Foxglove recognises its scene messages by the schema *name* (``foxglove.SceneUpd
 ``foxglove.FrameTransforms``) with encoding ``jsonschema``; the schema text below describes the
 fields slipmj fills, laid out as Foxglove's published schemas lay them out. slipmj's own
 schemas list every field with its unit, so Foxglove's Plot panel offers each one.
+
+Foxglove turns a JSON schema into message definitions with a deliberately small subset of
+JSON Schema, and refuses the channel otherwise: every ``type`` is one string (boolean, string,
+number, integer, object, array; no ``["number", "null"]`` unions, although a value may still be
+null at run time), every object lists its ``properties``, array items have one such type, and
+``oneOf`` only lists numeric constants. The schemas here keep to it (tested).
 """
 
 from __future__ import annotations
@@ -25,11 +31,11 @@ EVENT_KINDS = ("touchdown", "takeoff", "apex", "outcome")
 
 
 def _num(description: str) -> dict[str, Any]:
-    return {"type": ["number", "null"], "description": description}
+    return {"type": "number", "description": description}
 
 
-def _obj(description: str, **properties: dict[str, Any]) -> dict[str, Any]:
-    return {"type": "object", "description": description, "properties": properties}
+def _obj(doc: str, **properties: dict[str, Any]) -> dict[str, Any]:
+    return {"type": "object", "description": doc, "properties": properties}
 
 
 def _xy(description: str, unit: str) -> dict[str, Any]:
@@ -62,8 +68,8 @@ def state_schema() -> dict[str, Any]:
             "t": _num("simulated time, s"),
             "com": _xy("centre of mass position", "m"),
             "com_vel": _xy("centre of mass velocity", "m/s"),
-            "stance_leg": {"type": "integer", "description": "leg in stance, -1 in flight"},
-            "front_leg": {"type": "integer", "description": "the leg that lands next"},
+            "stance_leg": {"type": "number", "description": "leg in stance (0, 1), -1 in flight"},
+            "front_leg": {"type": "integer", "description": "the leg that lands next (0, 1)"},
             "leg_0": _leg(0),
             "leg_1": _leg(1),
             "grf": _xy("ground reaction force on the body", "N"),
@@ -82,9 +88,20 @@ def event_schema() -> dict[str, Any]:
             "t": _num("simulated time, s"),
             "kind": {"type": "string", "enum": list(EVENT_KINDS)},
             "step": {"type": "integer", "description": "step index i (from 1)"},
-            "leg": {"type": ["integer", "null"], "description": "the leg concerned"},
-            "values": {"type": "object", "description": "event values (SI units, rad)",
-                       "additionalProperties": {"type": ["number", "string", "null"]}},
+            "leg": {"type": "integer", "description": "the leg concerned (null for apex and "
+                                                       "outcome)"},
+            "values": _obj(
+                "the event's values (each kind fills its own; SI units, rad)",
+                phi=_num("touchdown: leg angle; takeoff: eq. 4 pendulum angle, rad"),
+                foot_x=_num("touchdown: where the foot landed, m"),
+                vx=_num("takeoff, apex: forward speed, m/s"),
+                vy=_num("takeoff: vertical speed, m/s"),
+                phidot=_num("takeoff: eq. 4 pendulum rate, rad/s"),
+                lp=_num("takeoff: eq. 5 pendulum length, m"),
+                y=_num("apex: height, m"),
+                outcome={"type": "string", "description": "outcome: how the run ended"},
+                description={"type": "string", "description": "outcome: what it means"},
+                steps_completed={"type": "integer", "description": "outcome: steps run"}),
         },
     }
 
