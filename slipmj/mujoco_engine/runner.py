@@ -19,6 +19,7 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -144,8 +145,22 @@ def start_data(init: GaitInit, params: ModelParams | None = None
     return r.model, r.data
 
 
+@dataclass
+class _Phase:
+    """Where the run is in the hybrid model's cycle (mutable, owned by one _Run)."""
+
+    stance: int = 0           # stance leg; -1 in flight
+    front: int = 1            # the leg that lands next
+    row: int = 0              # record row of the current step (step row + 1)
+    k: int = 0                # physics steps since the reference's last restart
+    td_t: float = 0.0         # time of the last touchdown, s
+    clear: bool = False       # the front foot has been above ground since takeoff
+    apex_done: bool = False
+    outcome: int = -1         # an outcomes code once the run has ended
+
+
 class _Run:
-    """One run: the step loop with its events (see the module docstring)."""
+    """One run: the step loop with its guards and resets (see the module docstring)."""
 
     def __init__(self, model: mujoco.MjModel, params: ModelParams, init: GaitInit,
                  settings: RunSettings, sample_dt: float | None, callback: Callback | None):
@@ -184,127 +199,42 @@ class _Run:
     # ---- the loop --------------------------------------------------------------------------
 
     def result(self) -> SimResult:
-        m, d, ids, p, st = self.model, self.data, self.ids, self.params, self.settings
+        m, d, ids, p = self.model, self.data, self.ids, self.params
         c = self.control
-        rec = self.rec
-        lay = rec_layout
-        l0 = p.rest_length
         dt = float(m.opt.timestep)
         self._start()
         qpos, qvel, ctrl = d.qpos, d.qvel, d.ctrl
         a0, a1 = ids.hip_actuator
-        iz, ivz, ivx, ix = ids.qpos_z, ids.qvel_z, ids.qvel_x, ids.qpos_x
         step, callback, stride, samples = mujoco.mj_step, self.callback, self.stride, self.samples
-
+        ph = self.phase = _Phase()
         q0, v0 = qpos.tolist(), qvel.tolist()
-        stance, front, row = 0, 1, 0
-        n = 0      # physics steps taken
-        k = 0      # physics steps since the reference restart
-        td_t = 0.0
-        clear = apex_done = False
-        e0 = body_energy(q0, v0, ids, p, stance)
-        drift = 0.0
-        outcome = -1
-        end_t = 0.0
-        xr, y = q0[ix], q0[iz]
-        if xr * v0[ivx] + y * v0[ivz] >= 0.0:
-            outcome = outcomes.NO_COMPRESSION
+        self.e0 = body_energy(q0, v0, ids, p, ph.stance)
+        self.drift = 0.0
+        self.end_t = 0.0
+        if (q0[ids.qpos_x] * v0[ids.qvel_x] + q0[ids.qpos_z] * v0[ids.qvel_z]) >= 0.0:
+            ph.outcome = outcomes.NO_COMPRESSION  # the start moves away from the foot
+        n = 0  # physics steps taken
 
-        while outcome < 0:
-            ctrl[a0], ctrl[a1] = c.ctrl(k)
+        while ph.outcome < 0:
+            ctrl[a0], ctrl[a1] = c.ctrl(ph.k)
             step(m, d)
             if callback is not None:
                 callback(m, d)
             if samples is not None and n % stride == 0:
-                samples.add(n * dt, q0, v0, ids, p, stance, front, c.lp, c.phi_ref(k),
+                samples.add(n * dt, q0, v0, ids, p, ph.stance, ph.front, c.lp, c.phi_ref(ph.k),
                             d.actuator_force, ground_reaction(m, d, ids))
             n += 1
-            k += 1
+            ph.k += 1
             q1, v1 = qpos.tolist(), qvel.tolist()
-            t1 = n * dt
             if n % ENERGY_STRIDE == 0:
-                drift = max(drift, abs(body_energy(q1, v1, ids, p, stance) - e0) / e0)
-
-            event, theta = "", 2.0
-            if stance >= 0:
-                s0, s1 = q0[ids.qpos_spring[stance]], q1[ids.qpos_spring[stance]]
-                if s0 > 0.0 and s1 <= 0.0:
-                    event, theta = "takeoff", s0 / (s0 - s1)
-                if q1[iz] <= 0.0:
-                    th = q0[iz] / (q0[iz] - q1[iz])
-                    if th < theta:
-                        event, theta = "fall", th
-                if not event and t1 - td_t > st.stance_timeout:
-                    event, theta = "stance_timeout", 1.0
+                self._track_energy(q1, v1)
+            if ph.stance >= 0:
+                event, theta = self._stance_guards(q0, q1, n * dt)
             else:
-                h0, h1 = foot_height(q0, ids, front, l0), foot_height(q1, ids, front, l0)
-                if not apex_done and v0[ivz] > 0.0 and v1[ivz] <= 0.0:
-                    event, theta = "apex", v0[ivz] / (v0[ivz] - v1[ivz])
-                if clear and h0 > 0.0 and h1 <= 0.0:
-                    th = h0 / (h0 - h1)
-                    if th < theta:
-                        event, theta = "touchdown", th
-                if q1[iz] <= 0.0:
-                    th = q0[iz] / (q0[iz] - q1[iz])
-                    if th < theta:
-                        event, theta = "no_touchdown", th
-                if not clear and h1 > 0.0:  # a foot that swung below ground is back above it
-                    clear = True
-                    c.set_foot_contact(front, True)
-
+                event, theta = self._flight_guards(q0, v0, q1, v1)
             if event:
                 check_warnings(m, d)
-                te = (n - 1 + theta) * dt
-                qe, ve = _lerp(q0, q1, theta), _lerp(v0, v1, theta)
-                end_t = te
-                drift = max(drift, abs(body_energy(qe, ve, ids, p, stance) - e0) / e0)
-                if event == "takeoff":
-                    fx, fz = foot_position(qe, ids, stance, l0)
-                    vx, vy = ve[ivx], ve[ivz]
-                    phi_to, w_to, lp = c.takeoff(qe[ix] - fx, qe[iz] - fz, vx, vy)
-                    r = rec[row]
-                    r[lay.REC_TO_T], r[lay.REC_TO_VX], r[lay.REC_TO_VY] = te, vx, vy
-                    r[lay.REC_TO_PHI], r[lay.REC_TO_PHIDOT] = phi_to, w_to
-                    if vy <= 0.0:
-                        outcome = outcomes.NO_APEX
-                        break
-                    r[lay.REC_LP] = lp
-                    phi, phidot = c.pendulums(k - 1, theta)  # the front leg's, at te
-                    phi[stance], phidot[stance] = phi_to, w_to
-                    c.restart(phi, phidot, (1.0 - theta) * dt)
-                    k = 0
-                    c.set_foot_contact(stance, False)
-                    front, stance = 1 - stance, -1
-                    c.set_stance(-1)
-                    clear = foot_height(q1, ids, front, l0) > 0.0
-                    c.set_foot_contact(front, clear)
-                    apex_done = False
-                elif event == "apex":
-                    apex_done = True
-                    r = rec[row]
-                    r[lay.REC_APEX_T], r[lay.REC_APEX_VX], r[lay.REC_APEX_Y] = (
-                        te, ve[ivx], qe[iz])
-                    if ve[ivx] <= 0.0:
-                        outcome = outcomes.BACKWARD
-                elif event == "touchdown":
-                    row += 1
-                    stance, front = front, 1 - front
-                    fx, _ = foot_position(qe, ids, stance, l0)
-                    r = rec[row]
-                    r[lay.REC_TD_T], r[lay.REC_TD_PHI] = te, qe[ids.qpos_hip[stance]]
-                    r[lay.REC_TD_FOOT_X], r[lay.REC_LEG] = fx, float(stance)
-                    td_t = te
-                    c.set_stance(stance)
-                    if row == st.steps:
-                        outcome = outcomes.COMPLETED
-                    elif (qe[ix] - fx) * ve[ivx] + qe[iz] * ve[ivz] >= 0.0:
-                        outcome = outcomes.NO_COMPRESSION
-                elif event == "fall":
-                    outcome = outcomes.FALL
-                elif event == "no_touchdown":
-                    outcome = outcomes.NO_TOUCHDOWN
-                elif event == "stance_timeout":
-                    outcome = outcomes.STANCE_TIMEOUT
+                self._on_event(event, (n - 1 + theta) * dt, theta, q0, v0, q1, v1)
             q0, v0 = q1, v1
 
         check_warnings(m, d)
@@ -312,6 +242,111 @@ class _Run:
         if samples is not None:  # (the samples end at the last grid time before the end)
             trajectory = samples.trajectory()
         return make_result(
-            engine="mujoco", params=p, init=self.init, settings=st,
-            outcome=outcomes.name(outcome), steps=step_records_from_array(rec, RECORD_COLUMNS),
-            end_t=end_t, energy_drift=drift, trajectory=trajectory)
+            engine="mujoco", params=p, init=self.init, settings=self.settings,
+            outcome=outcomes.name(ph.outcome),
+            steps=step_records_from_array(self.rec, RECORD_COLUMNS), end_t=self.end_t,
+            energy_drift=self.drift, trajectory=trajectory)
+
+    def _track_energy(self, q: list[float], v: list[float]) -> None:
+        e = body_energy(q, v, self.ids, self.params, self.phase.stance)
+        self.drift = max(self.drift, abs(e - self.e0) / self.e0)
+
+    # ---- guards: (event, theta), theta the guard's zero as a fraction of the step ----------
+
+    def _stance_guards(self, q0: list[float], q1: list[float], t1: float) -> tuple[str, float]:
+        ph, ids = self.phase, self.ids
+        event, theta = "", 2.0
+        spring = ids.qpos_spring[ph.stance]
+        s0, s1 = q0[spring], q1[spring]
+        if s0 > 0.0 and s1 <= 0.0:  # compression from > 0 to <= 0: spring back at rest
+            event, theta = "takeoff", s0 / (s0 - s1)
+        z0, z1 = q0[ids.qpos_z], q1[ids.qpos_z]
+        if z1 <= 0.0 and z0 / (z0 - z1) < theta:  # CoM height to <= 0
+            event, theta = "fall", z0 / (z0 - z1)
+        if not event and t1 - ph.td_t > self.settings.stance_timeout:
+            event, theta = "stance_timeout", 1.0
+        return event, theta
+
+    def _flight_guards(self, q0: list[float], v0: list[float], q1: list[float],
+                       v1: list[float]) -> tuple[str, float]:
+        ph, ids, l0 = self.phase, self.ids, self.params.rest_length
+        event, theta = "", 2.0
+        vz0, vz1 = v0[ids.qvel_z], v1[ids.qvel_z]
+        if not ph.apex_done and vz0 > 0.0 and vz1 <= 0.0:  # vz from > 0 to <= 0
+            event, theta = "apex", vz0 / (vz0 - vz1)
+        h0, h1 = foot_height(q0, ids, ph.front, l0), foot_height(q1, ids, ph.front, l0)
+        if ph.clear and h0 > 0.0 and h1 <= 0.0 and h0 / (h0 - h1) < theta:  # from above
+            event, theta = "touchdown", h0 / (h0 - h1)
+        z0, z1 = q0[ids.qpos_z], q1[ids.qpos_z]
+        if z1 <= 0.0 and z0 / (z0 - z1) < theta:
+            event, theta = "no_touchdown", z0 / (z0 - z1)
+        if not ph.clear and h1 > 0.0:  # a foot that swung below ground is back above it
+            ph.clear = True
+            self.control.set_foot_contact(ph.front, True)
+        return event, theta
+
+    # ---- resets and records --------------------------------------------------------------
+
+    def _on_event(self, event: str, te: float, theta: float, q0: list[float],
+                  v0: list[float], q1: list[float], v1: list[float]) -> None:
+        """Record the event at time te (state interpolated with theta) and apply its reset."""
+        ph, lay = self.phase, rec_layout
+        qe, ve = _lerp(q0, q1, theta), _lerp(v0, v1, theta)
+        self.end_t = te
+        self._track_energy(qe, ve)
+        r = self.rec[ph.row]
+        if event == "takeoff":
+            self._takeoff(te, theta, qe, ve, q1, r)
+        elif event == "apex":
+            ph.apex_done = True
+            vx = ve[self.ids.qvel_x]
+            r[lay.REC_APEX_T], r[lay.REC_APEX_VX], r[lay.REC_APEX_Y] = te, vx, qe[self.ids.qpos_z]
+            if vx <= 0.0:
+                ph.outcome = outcomes.BACKWARD
+        elif event == "touchdown":
+            self._touchdown(te, qe, ve)
+        else:
+            ph.outcome = {"fall": outcomes.FALL, "no_touchdown": outcomes.NO_TOUCHDOWN,
+                          "stance_timeout": outcomes.STANCE_TIMEOUT}[event]
+
+    def _takeoff(self, te: float, theta: float, qe: list[float], ve: list[float],
+                 q1: list[float], r: np.ndarray) -> None:
+        """Eq. 4 and eq. 5 on the simulated takeoff state; the leg becomes the hind pendulum."""
+        ph, ids, c, lay = self.phase, self.ids, self.control, rec_layout
+        l0 = self.params.rest_length
+        fx, fz = foot_position(qe, ids, ph.stance, l0)
+        vx, vy = ve[ids.qvel_x], ve[ids.qvel_z]
+        phi_to, w_to, lp = c.takeoff(qe[ids.qpos_x] - fx, qe[ids.qpos_z] - fz, vx, vy)
+        r[lay.REC_TO_T], r[lay.REC_TO_VX], r[lay.REC_TO_VY] = te, vx, vy
+        r[lay.REC_TO_PHI], r[lay.REC_TO_PHIDOT] = phi_to, w_to
+        if vy <= 0.0:
+            ph.outcome = outcomes.NO_APEX
+            return
+        r[lay.REC_LP] = lp
+        phi, phidot = c.pendulums(ph.k - 1, theta)  # both pendulums at te: the front leg's
+        phi[ph.stance], phidot[ph.stance] = phi_to, w_to
+        c.restart(phi, phidot, (1.0 - theta) * float(self.model.opt.timestep))
+        ph.k = 0
+        c.set_foot_contact(ph.stance, False)
+        ph.front, ph.stance = 1 - ph.stance, -1
+        c.set_stance(-1)
+        ph.clear = foot_height(q1, ids, ph.front, l0) > 0.0
+        c.set_foot_contact(ph.front, ph.clear)
+        ph.apex_done = False
+
+    def _touchdown(self, te: float, qe: list[float], ve: list[float]) -> None:
+        """The front leg lands and becomes the stance leg (its hip goes passive)."""
+        ph, ids, lay = self.phase, self.ids, rec_layout
+        ph.row += 1
+        ph.stance, ph.front = ph.front, 1 - ph.front
+        fx, fz = foot_position(qe, ids, ph.stance, self.params.rest_length)
+        r = self.rec[ph.row]
+        r[lay.REC_TD_T], r[lay.REC_TD_PHI] = te, qe[ids.qpos_hip[ph.stance]]
+        r[lay.REC_TD_FOOT_X], r[lay.REC_LEG] = fx, float(ph.stance)
+        ph.td_t = te
+        self.control.set_stance(ph.stance)
+        xr, y = qe[ids.qpos_x] - fx, qe[ids.qpos_z] - fz
+        if ph.row == self.settings.steps:
+            ph.outcome = outcomes.COMPLETED
+        elif xr * ve[ids.qvel_x] + y * ve[ids.qvel_z] >= 0.0:
+            ph.outcome = outcomes.NO_COMPRESSION  # moving away from the foot: no stance
