@@ -1,9 +1,11 @@
 """The MuJoCo embodiment of the paper's model: the MJCF in ``models/``, a swing-leg controller
 built on :mod:`slipmj.control`, and a runner whose results match the analytic engine's.
 
-``run(init, params, settings, *, sample_dt=None, callback=None) -> SimResult`` is what
-``slipmj.simulate(..., engine="mujoco")`` calls; ``build_model(params)`` and
-``model_xml(params)`` give the compiled model and its MJCF.
+``run(init, params, settings, *, sample_dt=None, callback=None, model=None) -> SimResult`` is
+what ``slipmj.simulate(..., engine="mujoco")`` calls (``model``: a modified copy of
+``build_model(params)`` for perturbation studies); ``build_model(params)`` and
+``model_xml(params)`` give the compiled model and its MJCF; ``start_data(init, params)`` a model
+and data at the start state. A MuJoCo warning during a run raises ``MujocoWarningError``.
 
 Layers: :mod:`.model` (the MJCF with ModelParams written in, element ids looked up once by
 name), :mod:`.readouts` (model quantities from the simulated state), :mod:`.controller` (the
@@ -19,7 +21,7 @@ is ``floor``; a fixed camera ``side``.
 """
 
 from slipmj.mujoco_engine.model import build_model, model_spec, model_xml
-from slipmj.mujoco_engine.runner import MujocoWarningError, check_warnings, run
+from slipmj.mujoco_engine.runner import MujocoWarningError, check_warnings, run, start_data
 
 __all__ = ["MujocoWarningError", "build_model", "check_warnings", "model_spec", "model_xml",
-           "run"]
+           "run", "start_data"]
