@@ -245,8 +245,9 @@ def validate(gaits: Sequence[ValidationGait] = DEFAULT_GAITS, *,
     params = params or ModelParams()
     targets = targets or Targets()
     if targets.compare_steps > targets.run_steps:
-        raise ParameterError(f"compare_steps must be <= run_steps ({targets.run_steps}), got "
-                             f"{targets.compare_steps}")
+        raise ParameterError(
+            f"steps (K) must be >= {targets.compare_steps} for a validation (its first "
+            f"{targets.compare_steps} steps are compared), got {targets.run_steps}")
     settings = dataclasses.replace(settings or RunSettings(), steps=targets.run_steps)
     from slipmj import analytic, mujoco_engine
 
