@@ -120,5 +120,5 @@ def test_shards_cover_every_point_once():
     assert bounds[0] == (0, 2000) and bounds[-1] == (10_000, 10_001)
     covered = np.concatenate([np.arange(a, b) for a, b in bounds])
     np.testing.assert_array_equal(covered, np.arange(10_001))
-    assert default_batch(1_000_000, 2) == 2000
+    assert default_batch(1_000_000, 2) == 5000
     assert default_batch(40, 2) == 5  # small sweeps still give every worker several tasks

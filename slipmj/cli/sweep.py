@@ -25,7 +25,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, metavar="N",
                    help="local worker processes (default: all cores)")
     p.add_argument("--batch", type=int, metavar="POINTS",
-                   help="grid points per task (default: up to 2000; a resumed sweep keeps its own)")
+                   help="grid points per task (default: up to 5000; a resumed sweep keeps its own)")
     p.add_argument("--engine", choices=("analytic", "mujoco"), default="analytic",
                    help="analytic (default, fast) or mujoco (slow: small sweeps only)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

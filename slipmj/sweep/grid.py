@@ -253,7 +253,11 @@ def shard_bounds(size: int, batch: int) -> list[tuple[int, int]]:
     return [(a, min(a + batch, size)) for a in range(0, size, batch)]
 
 
+MAX_BATCH = 5000  # points per task: ~0.3-0.5 s of work on the paper's box (0.07 ms a point)
+
+
 def default_batch(size: int, workers: int) -> int:
-    """Points per task: a few thousand at most (each point is ~0.1-5 ms), but at least 4 tasks
-    per worker so that the last tasks do not leave workers idle."""
-    return max(1, min(2000, math.ceil(size / (4 * max(1, workers)))))
+    """Points per task: up to MAX_BATCH, so that the client's per-task work (scheduling, one
+    shard write, ~10 ms) stays near 1 % on a machine where it shares the cores with the
+    workers, but at least 4 tasks per worker so that the last tasks do not leave workers idle."""
+    return max(1, min(MAX_BATCH, math.ceil(size / (4 * max(1, workers)))))
