@@ -210,8 +210,8 @@ def test_sweep_through_an_existing_scheduler_with_two_workers(tmp_path, loopback
     assert table.column("outcome").to_pylist() == list(direct["outcome"])
     np.testing.assert_array_equal(table.column("vx_mean").to_numpy(), direct["vx_mean"])
     with Client(loopback_cluster) as client:
-        ran = client.run(lambda: "slipmj.sweep.batch" in sys.modules)
-    assert len(ran) == 2 and all(ran.values())  # both worker processes ran sweep tasks
+        ran = client.run(lambda dask_worker: dask_worker.state.executed_count)
+    assert len(ran) == 2 and all(n > 0 for n in ran.values())  # both workers ran sweep tasks
 
 
 def test_a_worker_killed_mid_sweep_costs_nothing(tmp_path, loopback_cluster):

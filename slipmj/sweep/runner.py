@@ -168,6 +168,10 @@ def run_sweep(grid: Grid, directory: str | Path, *, scheduler: str | None = None
         if todo and client is None:
             client = stack.enter_context(dask_client(scheduler=scheduler, workers=workers))
             n_workers = _worker_count(client)
+        if todo:
+            # Import the engine on every worker now (and compile it where a worker's cache is
+            # stale), so an import error shows before any task and the timing is the sweep's.
+            client.run(warm_engine_cache)
         report = _compute(client, store, grid, bounds, todo, engine=engine, progress=progress,
                           workers=max(1, n_workers))
     return SweepReport(directory=directory, points=grid.size, shards=len(bounds),
