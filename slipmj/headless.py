@@ -2,8 +2,9 @@
 
 Order of work, so that bad input fails before a long run: check every output path (no
 overwrite without force), choose the GL backend and make the GL context (video), open the log
-(``NAME.partial`` with the run's metadata and MJCF), run, render the video from the states the
-run's callback kept, then log the result and rename the log into place.
+(``NAME.partial`` with the run's metadata and MJCF), run (a MuJoCo run streams its states into
+the log as it goes), render the video from the states the run's callback kept, then log the
+events and steps and rename the log into place.
 """
 
 from __future__ import annotations
@@ -169,14 +170,16 @@ def run_with_outputs(init: GaitInit, *, engine: str = "analytic",
             stack.enter_context(recorder)  # makes the GL context: fails before the run
         run_log = open_log(stack, sample_dt,
                            mujoco_engine.model_xml(params) if log is not None else None)
+        # The log is written while the run goes (a killed run keeps its states so far).
         result = mujoco_engine.run(init, params, settings,
                                    sample_dt=sample_dt if (log or video) else None,
-                                   callback=recorder, model=model)  # (copied by the run)
+                                   callback=recorder, model=model,  # (copied by the run)
+                                   on_samples=run_log.stream_states if run_log else None)
         if recorder is not None:
             recorder.overlay = gait_overlay(result.trajectory, recorder.model)
             recorder.finish(result.end_t)
         if run_log is not None:
-            run_log.write_result(result)
+            run_log.write_events(result)
     return HeadlessRun(
         result=result, log=None if log is None else Path(log),
         video=None if video is None else Path(video),

@@ -46,6 +46,11 @@ from slipmj.result import SimResult, Trajectory, step_records_from_array
 ENERGY_STRIDE = 10
 
 Callback = Callable[[mujoco.MjModel, mujoco.MjData], None]
+SampleSink = Callable[[Trajectory], None]
+
+# With on_samples, samples are handed on in chunks of this many (0.25 s of simulated time at
+# the default 1 ms rate), so a log can be written while the run goes on.
+STREAM_CHUNK = 250
 
 
 class MujocoWarningError(RuntimeError):
@@ -82,10 +87,13 @@ def _lerp(a: list[float], b: list[float], theta: float) -> list[float]:
 
 
 class _Samples:
-    """Uniform samples of the run (every ``stride`` physics steps), for the Trajectory."""
+    """Uniform samples of the run (every ``stride`` physics steps), for the Trajectory; with a
+    ``sink``, also handed on in chunks of STREAM_CHUNK as the run goes (see :func:`run`)."""
 
-    def __init__(self) -> None:
+    def __init__(self, sink: SampleSink | None = None) -> None:
         self.rows: list[tuple] = []
+        self.sink = sink
+        self.sent = 0  # rows already handed to the sink
 
     def add(self, t: float, q: list[float], v: list[float], ids: ModelIds, params: ModelParams,
             stance: int, front: int, lp: float, phi_ref: np.ndarray, torque: np.ndarray,
@@ -100,9 +108,18 @@ class _Samples:
             tuple(q[i] for i in ids.qpos_hip), tuple(v[i] for i in ids.qvel_hip), lp, stance,
             front, foot_x, tuple(leg_length(q, ids, leg, l0) for leg in (0, 1)),
             body_energy(q, v, ids, params, stance), ref, torque.copy(), grf))
+        if self.sink is not None and len(self.rows) - self.sent >= STREAM_CHUNK:
+            self.flush()
 
-    def trajectory(self) -> Trajectory:
-        cols = list(zip(*self.rows, strict=True))
+    def flush(self) -> None:
+        """Hand the rows not yet sent to the sink."""
+        if self.sink is not None and len(self.rows) > self.sent:
+            chunk = self.trajectory(start=self.sent)
+            self.sent = len(self.rows)
+            self.sink(chunk)
+
+    def trajectory(self, start: int = 0) -> Trajectory:
+        cols = list(zip(*self.rows[start:], strict=True))
         arr = [np.array(c, dtype=float) for c in cols]
         return Trajectory(
             t=arr[0], com=arr[1], com_vel=arr[2], phi=arr[3], phidot=arr[4], lp=arr[5],
@@ -112,7 +129,8 @@ class _Samples:
 
 def run(init: GaitInit, params: ModelParams | None = None, settings: RunSettings | None = None,
         *, sample_dt: float | None = None, callback: Callback | None = None,
-        model: mujoco.MjModel | None = None) -> SimResult:
+        model: mujoco.MjModel | None = None, on_samples: SampleSink | None = None
+        ) -> SimResult:
     """Run the gait from ``init`` in MuJoCo; the result is built like the analytic engine's.
 
     sample_dt: if given (s; rounded to a whole number of physics steps, at least one), the result
@@ -123,6 +141,9 @@ def run(init: GaitInit, params: ModelParams | None = None, settings: RunSettings
         is the new one, its kinematics and forces those computed at the start of the step).
     model: optionally a model from ``build_model(params)`` that the caller has modified (for
         perturbation studies or the error budget of models/README.md); it is copied, not changed.
+    on_samples(chunk): with sample_dt, called with each new stretch of samples (a Trajectory of
+        STREAM_CHUNK samples, the rest at the end) while the run goes on: a log written from it
+        keeps what was simulated if the process dies mid-run.
     Raises MujocoWarningError if MuJoCo warns; early ends are outcomes, as for the analytic
     engine.
     """
@@ -132,7 +153,9 @@ def run(init: GaitInit, params: ModelParams | None = None, settings: RunSettings
         raise ParameterError(f"init must be a slipmj.GaitInit, got {type(init).__name__}")
     # The run switches contact and actuator flags of its model: it gets its own copy.
     model = build_model(params) if model is None else copy.copy(model)
-    return _Run(model, params, init, settings, sample_dt, callback).result()
+    if on_samples is not None and sample_dt is None:
+        raise ParameterError("on_samples needs sample_dt (the interval of the samples)")
+    return _Run(model, params, init, settings, sample_dt, callback, on_samples).result()
 
 
 def start_data(init: GaitInit, params: ModelParams | None = None
@@ -163,7 +186,8 @@ class _Run:
     """One run: the step loop with its guards and resets (see the module docstring)."""
 
     def __init__(self, model: mujoco.MjModel, params: ModelParams, init: GaitInit,
-                 settings: RunSettings, sample_dt: float | None, callback: Callback | None):
+                 settings: RunSettings, sample_dt: float | None, callback: Callback | None,
+                 on_samples: SampleSink | None = None):
         self.model, self.params, self.init, self.settings = model, params, init, settings
         self.stride = sample_stride(model, sample_dt) if sample_dt is not None else 0
         self.callback = callback
@@ -171,7 +195,7 @@ class _Run:
         self.data = mujoco.MjData(model)
         self.control = SwingLegController(model, self.ids, params, init)
         self.rec = np.full((settings.steps + 1, rec_layout.N_REC), np.nan)
-        self.samples = _Samples() if self.stride else None
+        self.samples = _Samples(on_samples) if self.stride else None
 
     # ---- start: a touchdown (MODEL.md) -----------------------------------------------------
 
@@ -240,6 +264,7 @@ class _Run:
         check_warnings(m, d)
         trajectory = None
         if samples is not None:  # (the samples end at the last grid time before the end)
+            samples.flush()
             trajectory = samples.trajectory()
         return make_result(
             engine="mujoco", params=p, init=self.init, settings=self.settings,

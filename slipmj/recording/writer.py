@@ -51,6 +51,8 @@ DEFAULT_STATE_DT = 1e-3   # s of simulated time between state samples
 DEFAULT_SCENE_DT = 1e-2   # s between 3D scene frames (100 per simulated second)
 FLUSH_INTERVAL = 0.25     # s of wall time between flushes to the OS
 CHUNK_SIZE = 256 * 1024   # bytes of uncompressed messages per chunk
+GROUND_MARGIN = 2.0       # m of ground kept behind and ahead of the body
+GROUND_AHEAD = 10.0       # m of ground drawn ahead when a streamed run needs more
 
 _CHANNELS = (  # (topic, schema name, schema)
     (STATE_TOPIC, schemas.STATE_SCHEMA, schemas.state_schema),
@@ -122,6 +124,7 @@ class RunLog:
         self._sequence: dict[str, int] = {}
         self._last_flush = 0.0
         self._next_scene_ns = 0
+        self._ground: tuple[float, float] | None = None  # x range drawn so far (streaming)
 
     # ---- lifecycle ------------------------------------------------------------------------
 
@@ -223,6 +226,27 @@ class RunLog:
                     self._next_scene_ns += to_ns(self.scene_dt)
         for t_ns, topic, payload in pending[k:]:
             self._emit(topic, t_ns, payload)
+
+    def stream_states(self, chunk: Trajectory) -> None:
+        """Log the next stretch of a run that is still going (states and scene), extending the
+        ground ahead of the body; finish with :meth:`write_events`. A run killed mid-way leaves
+        its states up to shortly before the kill."""
+        if not len(chunk.t):
+            return
+        x_lo, x_hi = float(np.min(chunk.com[:, 0])), float(np.max(chunk.com[:, 0]))
+        if self._ground is None or x_hi + GROUND_MARGIN > self._ground[1]:
+            x_min = x_lo - GROUND_MARGIN if self._ground is None else self._ground[0]
+            self._ground = (x_min, x_hi + GROUND_AHEAD)
+            self._emit(SCENE_TOPIC, to_ns(float(chunk.t[0])), scene.ground_update(
+                to_ns(float(chunk.t[0])), *self._ground))
+        self.write_states(chunk)
+
+    def write_events(self, result: SimResult) -> None:
+        """Log a streamed run's events and steps, then the result metadata."""
+        for t_ns, topic, payload in sorted(_event_messages(result) + _step_messages(result),
+                                           key=lambda m: m[0]):
+            self._emit(topic, t_ns, payload)
+        self.write_result_metadata(result)
 
     def write_result(self, result: SimResult) -> None:
         """Log a whole run: ground, states and scene (if the result has a trajectory), events
