@@ -48,7 +48,8 @@ def run(args: argparse.Namespace) -> int:
 
 def report_text(report) -> str:
     """A short account of a sweep call: what was skipped, computed, and how fast."""
-    where = f" on {report.workers} workers" if report.computed else ""
+    plural = "s" if report.workers != 1 else ""
+    where = f" on {report.workers} worker{plural}" if report.computed else ""
     lines = [f"sweep {report.directory}: {report.points} points in {report.shards} shards of "
              f"<= {report.batch}; {report.skipped} shards already finished, "
              f"{report.computed} computed now{where}"]
