@@ -119,16 +119,14 @@ def main() -> None:
           f"({1e6 / base['engine_steps_per_s']:.1f} us/step)")
     results = {"baseline": base, "cores": cores, "points": grid.size, "runs": []}
     counts = [int(w) for w in args.workers.split(",")]
-    plain = {w: plain_processes(grid, min(args.baseline_points * 2, grid.size), w)
-             for w in counts}
-    results["plain_processes_points_per_s"] = plain
-    print("plain processes, no Dask (the machine's ceiling): " + ", ".join(
-        f"{w}: {rate:.0f} points/s" for w, rate in plain.items())
-        + (f"; {counts[-1]} vs 1: {plain[counts[-1]] / plain[1]:.2f}x" if 1 in plain
-           and counts[-1] != 1 else ""))
+    plain: dict[int, float] = {}
     best: dict[int, dict] = {}
     for repeat in range(args.repeats):  # interleaved, best of each: other load is not ours
         for workers in counts:
+            rate = plain_processes(grid, min(4 * args.baseline_points, grid.size), workers)
+            plain[workers] = max(plain.get(workers, 0.0), rate)
+            print(f"[{repeat + 1}/{args.repeats}] {workers} plain process(es), no Dask: "
+                  f"{rate:.0f} points/s")
             run = one_sweep(grid, workers)
             print(f"[{repeat + 1}/{args.repeats}] {workers} worker(s): {run['compute_s']:.1f} s "
                   f"computing ({run['wall_s']:.1f} s with cluster start), "
@@ -139,6 +137,10 @@ def main() -> None:
             if workers not in best or run["points_per_s"] > best[workers]["points_per_s"]:
                 best[workers] = run
     results["runs"] = [best[w] for w in counts]
+    results["plain_processes_points_per_s"] = plain
+    if 1 in plain:
+        print("plain processes, no Dask (the machine's own ceiling), best: " + ", ".join(
+            f"{w}: {plain[w]:.0f} points/s ({plain[w] / plain[1]:.2f}x)" for w in counts))
     one = next((r for r in results["runs"] if r["workers"] == 1), None)
     for run in results["runs"]:
         if one and run["workers"] > 1:
