@@ -121,7 +121,9 @@ def _save(fig: Figure, out: Path, name: str, formats: Sequence[str]) -> list[Pat
     paths = []
     for fmt in formats:
         path = out / f"{name}.{fmt}"
-        fig.savefig(path, dpi=150, bbox_inches="tight")
+        # no creation date in PDFs: the same sweep gives byte-identical files
+        meta = {"CreationDate": None} if fmt == "pdf" else None
+        fig.savefig(path, dpi=150, bbox_inches="tight", metadata=meta)
         paths.append(path)
     return paths
 

@@ -400,7 +400,7 @@ def reproduction_markdown(m: Mapping[str, Any], *, figures: str = "reproduction/
     ):
         lines.append(f"- {caption}: [{name}.png]({figures}/{name}.png) "
                      f"([PDF]({figures}/{name}.pdf))")
-    lines += ["", "To reproduce (about 2-3 minutes on 2 cores):", "", "```bash",
+    lines += ["", "To reproduce (1-3 minutes on 2 cores, depending on other load):", "", "```bash",
               "slipmj reproduce", "```", ""]
     return "\n".join(lines)
 
