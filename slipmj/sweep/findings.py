@@ -60,7 +60,7 @@ def measure(directory: str | Path, *, stride_sample: int = STRIDE_SAMPLE) -> dic
     out: dict[str, Any] = {
         "sweep": {"points": table.num_rows, "grid": manifest["grid"], "model": manifest["model"],
                   "run": manifest["run"], "slipmj_version": manifest["slipmj_version"],
-                  "fingerprint": manifest["fingerprint"],
+                  "fingerprint": manifest["fingerprint"], "code": manifest.get("code"),
                   "outcomes": dict(Counter(table.column("outcome").to_pylist()).most_common()),
                   "periods": {int(k): int(v) for k, v in sorted(Counter(n.tolist()).items())}},
     }
@@ -370,7 +370,9 @@ def reproduction_markdown(m: Mapping[str, Any], *, figures: str = "reproduction/
         + ", ".join(f"{k} {v}" for k, v in sw["outcomes"].items()) + ".",
         "- Periodic gaits: " + ", ".join(f"n = {k}: {v}" for k, v in sw["periods"].items()
                                          if int(k) > 0) + ".",
-        f"- slipmj {sw['slipmj_version']}, sweep fingerprint `{sw['fingerprint'][:16]}`.",
+        f"- slipmj {sw['slipmj_version']}, engine source hash `{sw.get('code')}` "
+        "(`slipmj.sweep.runner.code_digest()`: if it differs from yours, rerun), sweep "
+        f"fingerprint `{sw['fingerprint'][:16]}`.",
     ]
     if timing:
         lines.append(f"- Sweep time: {timing['seconds']:.0f} s on {timing['workers']} workers "
