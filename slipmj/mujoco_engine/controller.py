@@ -1,8 +1,8 @@
 """The paper's swing-leg control in the simulator, built on :mod:`slipmj.control`.
 
 - Each swinging leg's hip servo tracks its virtual pendulum (eq. 1 with the current l_p). The
-  pendulums are advanced with :func:`slipmj.reference.advance_pendulums`, the analytic engine's
-  own DOP853 step, so both engines follow one reference (no second integrator here). The servo's
+  pendulums are the exact closed-form motion of :mod:`slipmj.pendulum`, the analytic engine's
+  own, so both engines follow one reference (no second integrator here). The servo's
   ctrl carries velocity and acceleration feedforward (see ``servo_feedforward_gains``), so the
   tracking error is that of a critically damped 1000 rad/s loop driven only by the discrete-time
   and body-acceleration disturbances.
@@ -24,24 +24,15 @@ from numba import njit
 from slipmj.control import pendulum_accel, takeoff_map, updated_pendulum_length
 from slipmj.mujoco_engine.model import LEGS, ModelIds, servo_feedforward_gains
 from slipmj.params import GaitInit, ModelParams
+from slipmj.pendulum import evaluate, motion
 from slipmj.reference import advance_pendulums
 
 CHUNK = 4096  # physics steps of reference computed at a time (0.4 s at the default timestep)
-NODE_STRIDE = 10  # physics steps between pendulum nodes advanced with advance_pendulums
 
 # Columns of a reference table row (one row per physics step).
 REF_CTRL = 0      # 0, 1: servo ctrl of legs 0 and 1
 REF_PHI = 2       # 2, 3: pendulum angles, rad
 REF_PHIDOT = 4    # 4, 5: pendulum rates, rad/s
-
-
-@njit(cache=True)
-def _hermite(y0: float, y1: float, d0: float, d1: float, h: float, s: float) -> float:
-    """Cubic Hermite interpolant at fraction s of an interval of length h."""
-    s2 = s * s
-    s3 = s2 * s
-    return ((2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (s3 - 2.0 * s2 + s) * h * d0
-            + (-2.0 * s3 + 3.0 * s2) * y1 + (s3 - s2) * h * d1)
 
 
 @njit(cache=True)
@@ -51,38 +42,17 @@ def reference_table(phi: np.ndarray, phidot: np.ndarray, lp: float, gravity: flo
 
     Row 0 is the state ``first_dt`` s after (phi, phidot) (shape (2,) arrays), row i another i dt
     later; returns shape (n, 6), columns ``REF_*``. ``ctrl = phi + (kv/kp) phi' + (I/kp) phi''``.
-
-    The pendulums are advanced with ``advance_pendulums`` from node to node every NODE_STRIDE
-    steps (1 ms at the default timestep) and the rows between nodes are the cubic Hermite
-    interpolants of (phi, phi') and of (phi', phi''), whose error at 1 ms is ~1e-11 rad: the
-    same reference at a tenth of the cost of a DOP853 step per physics step.
+    Each row is the exact pendulum motion (:mod:`slipmj.pendulum`, the analytic engine's own),
+    evaluated at that step's time.
     """
-    p = phi.copy()
-    w = phidot.copy()
     out = np.empty((n, 6))
-    advance_pendulums(p, w, -1, lp, gravity, first_dt)
-    h = NODE_STRIDE * dt
-    p1 = np.empty(2)
-    w1 = np.empty(2)
-    i = 0
-    while i < n:
-        p1[:] = p
-        w1[:] = w
-        advance_pendulums(p1, w1, -1, lp, gravity, h)
-        for j in range(min(NODE_STRIDE, n - i)):
-            s = j / NODE_STRIDE
-            for leg in range(2):
-                a0 = pendulum_accel(p[leg], lp, gravity)
-                a1 = pendulum_accel(p1[leg], lp, gravity)
-                ang = _hermite(p[leg], p1[leg], w[leg], w1[leg], h, s)
-                rate = _hermite(w[leg], w1[leg], a0, a1, h, s)
-                acc = pendulum_accel(ang, lp, gravity)
-                out[i + j, REF_CTRL + leg] = ang + kv_kp * rate + i_kp * acc
-                out[i + j, REF_PHI + leg] = ang
-                out[i + j, REF_PHIDOT + leg] = rate
-        i += NODE_STRIDE
-        p[:] = p1
-        w[:] = w1
+    for leg in range(2):
+        mo = motion(phi[leg], phidot[leg], lp, gravity, 0.0)
+        for i in range(n):
+            ang, rate = evaluate(mo, first_dt + i * dt)
+            out[i, REF_CTRL + leg] = ang + kv_kp * rate + i_kp * pendulum_accel(ang, lp, gravity)
+            out[i, REF_PHI + leg] = ang
+            out[i, REF_PHIDOT + leg] = rate
     return out
 
 
