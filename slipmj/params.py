@@ -164,6 +164,20 @@ SECTIONS: dict[str, type[_Validated]] = {
     "model": ModelParams, "init": GaitInit, "run": RunSettings}
 
 
+def read_toml(path: str | Path, *, what: str) -> dict[str, Any]:
+    """Parse a TOML file; a missing, unreadable or malformed file raises ParameterError naming
+    ``what`` it is ("settings file", "grid file") and the path."""
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ParameterError(f"{what} {str(path)!r} does not exist") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ParameterError(f"cannot read {what} {str(path)!r}: {err}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ParameterError(f"{what} {str(path)!r} is not valid TOML: {err}") from None
+
+
 def load_toml(path: str | Path) -> dict[str, dict[str, Any]]:
     """Read a settings file with optional tables ``[model]``, ``[init]`` and ``[run]``.
 
@@ -171,14 +185,7 @@ def load_toml(path: str | Path) -> dict[str, dict[str, Any]]:
     are built). An unknown table or key, or a file that is not TOML, raises ParameterError.
     """
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ParameterError(f"settings file {str(path)!r} does not exist") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ParameterError(f"cannot read settings file {str(path)!r}: {err}") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ParameterError(f"settings file {str(path)!r} is not valid TOML: {err}") from None
+    data = read_toml(path, what="settings file")
     unknown = sorted(set(data) - set(SECTIONS))
     if unknown:
         raise ParameterError(

@@ -26,7 +26,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import tomllib
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -35,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from slipmj.params import GaitInit, ModelParams, ParameterError, RunSettings
+from slipmj.params import GaitInit, ModelParams, ParameterError, RunSettings, read_toml
 
 AXES = ("speed", "vy0", "attack_deg", "phi0", "lp0")
 SAMPLE_METHODS = ("sobol", "random")
@@ -142,16 +141,7 @@ class Grid:
 
 def load_grid(path: str | Path) -> Grid:
     """Read and validate a grid file (see the module docstring for its format)."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ParameterError(f"grid file {str(path)!r} does not exist") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ParameterError(f"cannot read grid file {str(path)!r}: {err}") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ParameterError(f"grid file {str(path)!r} is not valid TOML: {err}") from None
-    return parse_grid(data, source=str(path))
+    return parse_grid(read_toml(path, what="grid file"), source=str(path))
 
 
 def parse_grid(data: Mapping[str, Any], *, source: str = "grid") -> Grid:
