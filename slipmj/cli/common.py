@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 from typing import Any
 
 from slipmj.params import GaitInit, ModelParams, ParameterError, RunSettings, load_toml
+
+_MODEL, _RUN = ModelParams(), RunSettings()  # defaults shown in --help come from the objects
 
 # (flag, section, key, type, help)
 _OPTIONS = (
@@ -15,17 +16,24 @@ _OPTIONS = (
     ("--attack", "init", "attack_deg", float, "angle of attack alpha0, degrees in (0, 90)"),
     ("--phi0", "init", "phi0", float, "start angle of the swinging leg's pendulum, rad"),
     ("--lp0", "init", "lp0", float, "initial pendulum length l_p0, m"),
-    ("--mass", "model", "mass", float, "body mass M, kg (default 80)"),
-    ("--gravity", "model", "gravity", float, "gravity g, m/s^2 (default 9.81)"),
-    ("--stiffness", "model", "stiffness", float, "leg stiffness k, N/m (default 20000)"),
-    ("--rest-length", "model", "rest_length", float, "leg rest length l0, m (default 1)"),
-    ("--steps", "run", "steps", int, "K, steps to run (default 100)"),
-    ("--max-period", "run", "max_period", int, "N, largest period searched (default 10)"),
+    ("--mass", "model", "mass", float, f"body mass M, kg (default {_MODEL.mass:g})"),
+    ("--gravity", "model", "gravity", float, f"gravity g, m/s^2 (default {_MODEL.gravity:g})"),
+    ("--stiffness", "model", "stiffness", float,
+     f"leg stiffness k, N/m (default {_MODEL.stiffness:g})"),
+    ("--rest-length", "model", "rest_length", float,
+     f"leg rest length l0, m (default {_MODEL.rest_length:g})"),
+    ("--steps", "run", "steps", int, f"K, steps to run (default {_RUN.steps})"),
+    ("--max-period", "run", "max_period", int,
+     f"N, largest period searched (default {_RUN.max_period})"),
     ("--window", "run", "window", int, "m, apexes the periodicity test checks (default 2N)"),
-    ("--eps-v", "run", "eps_v", float, "periodicity tolerance on apex speed, m/s"),
-    ("--eps-y", "run", "eps_y", float, "periodicity tolerance on apex height, m"),
-    ("--stance-timeout", "run", "stance_timeout", float, "stance time limit, s (default 5)"),
+    ("--eps-v", "run", "eps_v", float,
+     f"periodicity tolerance on apex speed, m/s (default {_RUN.eps_v:g})"),
+    ("--eps-y", "run", "eps_y", float,
+     f"periodicity tolerance on apex height, m (default {_RUN.eps_y:g})"),
+    ("--stance-timeout", "run", "stance_timeout", float,
+     f"stance time limit, s (default {_RUN.stance_timeout:g})"),
 )
+
 
 
 def add_gait_options(parser: argparse.ArgumentParser, *, gait: bool = True) -> None:
@@ -59,7 +67,3 @@ def settings_from_args(args: argparse.Namespace, *, gait: bool = True
         init = GaitInit.from_mapping(tables["init"], source="[init]")
     return (init, ModelParams.from_mapping(tables["model"], source="[model]"),
             RunSettings.from_mapping(tables["run"], source="[run]"))
-
-
-def replace(obj, **changes):
-    return dataclasses.replace(obj, **changes)
