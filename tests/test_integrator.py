@@ -1,0 +1,80 @@
+"""The stance integrator: Hairer's tableau, 8th order, and event location to 1e-13 s."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as scipy_tableau
+
+from slipmj.analytic import dop853_tableau as tableau
+from slipmj.analytic.dynamics import GUARD_TAKEOFF, guard, rhs, stance_params
+from slipmj.analytic.integrator import WORK_ROWS, dop853_step, locate_event
+
+P = stance_params(80.0, 9.81, 20_000.0, 1.0, 0.0)
+A82 = math.radians(82.0)
+S0 = np.array([-math.cos(A82), math.sin(A82), 1.2, -0.8])  # the reference gait's touchdown
+
+
+def test_tableau_is_scipys_dop853():
+    n = tableau.N_STAGES
+    np.testing.assert_array_equal(tableau.A, scipy_tableau.A[:n, :n])
+    np.testing.assert_array_equal(tableau.B, scipy_tableau.B)
+    np.testing.assert_array_equal(tableau.E3, scipy_tableau.E3)
+    np.testing.assert_array_equal(tableau.E5, scipy_tableau.E5)
+
+
+def _step(s, h):
+    f, out, f_out = np.empty(4), np.empty(4), np.empty(4)
+    rhs(s, P, f)
+    dop853_step(s, f, h, P, np.empty((WORK_ROWS, 4)), out, f_out, 1e-12, 1e-12)
+    return out
+
+
+def _fine(s, h, n=2000):
+    for _ in range(n):
+        s = _step(s, h / n)
+    return s
+
+
+def test_step_is_scipys_dop853_step():
+    """The compiled step gives SciPy's DOP853 step (same tableau, same arithmetic order)."""
+    from scipy.integrate._ivp.rk import rk_step
+
+    def fun(_t, s):
+        out = np.empty(4)
+        rhs(np.asarray(s, dtype=float), P, out)
+        return out
+
+    n = tableau.N_STAGES
+    for h in (0.04, 0.01, 1e-4):
+        expected, _ = rk_step(fun, 0.0, S0, fun(0.0, S0), h, scipy_tableau.A[:n, :n],
+                              scipy_tableau.B, scipy_tableau.C[:n], np.empty((n + 1, 4)))
+        np.testing.assert_allclose(_step(S0, h), expected, rtol=0, atol=1e-15)
+
+
+def test_step_error_falls_steeply_with_the_step():
+    """High order: halving the step cuts the local error by well over 2^7 (here ~270-420)."""
+    errors = [np.max(np.abs(_step(S0, h) - _fine(S0, h))) for h in (0.08, 0.04, 0.02)]
+    assert errors[0] / errors[1] > 2**7.5 and errors[1] / errors[2] > 2**7.5
+    assert errors[2] < 1e-11
+
+
+def test_takeoff_located_to_the_tolerance():
+    # Integrate close to takeoff with small steps, then locate it inside one 5 ms step.
+    s, h = S0.copy(), 1e-3
+    while True:
+        nxt = _step(s, h)
+        if guard(GUARD_TAKEOFF, nxt, P) >= 0.0 and guard(GUARD_TAKEOFF, s, P) < 0.0:
+            break
+        s = nxt
+    f = np.empty(4)
+    rhs(s, P, f)
+    g0, g1 = guard(GUARD_TAKEOFF, s, P), guard(GUARD_TAKEOFF, nxt, P)
+    out, f_out = np.empty(4), np.empty(4)
+    dt = locate_event(GUARD_TAKEOFF, True, s, f, h, g0, g1, P, np.empty((WORK_ROWS, 4)), out,
+                      f_out)
+    assert 0.0 < dt < h
+    rate = ((out[0]) * out[2] + out[1] * out[3]) / math.hypot(out[0], out[1])
+    # |l - l0| / l' is the distance in time to the root: within 1e-13 s
+    assert abs(guard(GUARD_TAKEOFF, out, P)) / rate < 1e-13
