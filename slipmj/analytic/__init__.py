@@ -66,9 +66,10 @@ def trajectory_from_samples(samples: np.ndarray, params: ModelParams) -> Traject
     push = params.stiffness * (params.rest_length - spring[rows]) / spring[rows]
     force[rows, 0] = push * xr[rows]
     force[rows, 1] = push * com[rows, 1]
-    total = np.array([energy(params.mass, params.gravity, params.stiffness, params.rest_length,
-                             y, vx, vy, ll) for (y, vx, vy, ll)
-                      in zip(com[:, 1], vel[:, 0], vel[:, 1], spring, strict=False)])
+    # The same compiled energy function, applied to whole columns at once.
+    total = energy(params.mass, params.gravity, params.stiffness, params.rest_length,
+                   np.ascontiguousarray(com[:, 1]), np.ascontiguousarray(vel[:, 0]),
+                   np.ascontiguousarray(vel[:, 1]), spring)
     return Trajectory(
         t=samples[:, e.SMP_T].copy(), com=com, com_vel=vel, phi=phi,
         phidot=samples[:, [e.SMP_PHIDOT0, e.SMP_PHIDOT1]].copy(), lp=samples[:, e.SMP_LP].copy(),
