@@ -27,12 +27,6 @@ def foot_x(x: float, phi: float, l0: float) -> float:
 
 
 @njit(cache=True)
-def leg_angle(xr: float, y: float) -> float:
-    """Angle phi of the stance leg from the CoM position relative to its foot, rad."""
-    return math.atan2(xr, y)
-
-
-@njit(cache=True)
 def energy(mass: float, gravity: float, stiffness: float, rest_length: float,
            y: float, vx: float, vy: float, leg_length: float) -> float:
     """Total energy of MODEL.md, J; pass ``leg_length = rest_length`` in flight (no spring term)."""

@@ -24,12 +24,12 @@ class ParameterError(ValueError):
 
 
 def _bound(
-    name: str, unit: str, *, low: float | None = None, high: float | None = None,
+    unit: str, *, low: float | None = None, high: float | None = None,
     low_closed: bool = False, high_closed: bool = False, integer: bool = False,
 ) -> dict[str, Any]:
     """Field metadata: the valid range of a parameter and its unit, for validation and docs."""
     return {"unit": unit, "low": low, "high": high, "low_closed": low_closed,
-            "high_closed": high_closed, "integer": integer, "label": name}
+            "high_closed": high_closed, "integer": integer}
 
 
 def _range_text(meta: Mapping[str, Any]) -> str:
@@ -100,12 +100,13 @@ class _Validated:
 
 @dataclass(frozen=True)
 class ModelParams(_Validated):
-    """Physical parameters of the running model (Table I)."""
+    """Physical parameters of the running model (Table I): body mass M (kg), gravity g
+    (m/s^2), leg stiffness k (N/m) and leg rest length l0 (m)."""
 
-    mass: float = field(default=80.0, metadata=_bound("M", "kg", low=0.0))
-    gravity: float = field(default=9.81, metadata=_bound("g", "m/s^2", low=0.0))
-    stiffness: float = field(default=20_000.0, metadata=_bound("k", "N/m", low=0.0))
-    rest_length: float = field(default=1.0, metadata=_bound("l0", "m", low=0.0))
+    mass: float = field(default=80.0, metadata=_bound("kg", low=0.0))
+    gravity: float = field(default=9.81, metadata=_bound("m/s^2", low=0.0))
+    stiffness: float = field(default=20_000.0, metadata=_bound("N/m", low=0.0))
+    rest_length: float = field(default=1.0, metadata=_bound("m", low=0.0))
 
 
 @dataclass(frozen=True)
@@ -120,12 +121,12 @@ class GaitInit(_Validated):
     lp0: initial pendulum length l_p0, m.
     """
 
-    speed: float = field(metadata=_bound("Vx", "m/s", low=0.0))
-    vy0: float = field(metadata=_bound("vy0", "m/s", low=0.0))
-    attack_deg: float = field(metadata=_bound("alpha0", "deg", low=0.0, high=90.0))
-    phi0: float = field(metadata=_bound("phi0", "rad", low=-math.pi, high=math.pi,
+    speed: float = field(metadata=_bound("m/s", low=0.0))
+    vy0: float = field(metadata=_bound("m/s", low=0.0))
+    attack_deg: float = field(metadata=_bound("deg", low=0.0, high=90.0))
+    phi0: float = field(metadata=_bound("rad", low=-math.pi, high=math.pi,
                                         high_closed=True))
-    lp0: float = field(metadata=_bound("l_p0", "m", low=0.0))
+    lp0: float = field(metadata=_bound("m", low=0.0))
 
 
 @dataclass(frozen=True)
@@ -140,18 +141,18 @@ class RunSettings(_Validated):
     rtol, atol: the analytic engine's local error tolerances (DOP853 step control).
     """
 
-    steps: int = field(default=100, metadata=_bound("K", "", low=1, low_closed=True,
+    steps: int = field(default=100, metadata=_bound("", low=1, low_closed=True,
                                                     integer=True))
-    max_period: int = field(default=10, metadata=_bound("N", "", low=1, low_closed=True,
+    max_period: int = field(default=10, metadata=_bound("", low=1, low_closed=True,
                                                         integer=True))
     window: int | None = field(default=None, metadata={
-        **_bound("m", "", low=1, low_closed=True, integer=True), "optional": True})
-    eps_v: float = field(default=1e-3, metadata=_bound("eps_v", "m/s", low=0.0))
-    eps_y: float = field(default=1e-3, metadata=_bound("eps_y", "m", low=0.0))
-    stance_timeout: float = field(default=5.0, metadata=_bound("stance_timeout", "s", low=0.0))
-    rtol: float = field(default=1e-12, metadata=_bound("rtol", "", low=1e-15, high=1e-3,
+        **_bound("", low=1, low_closed=True, integer=True), "optional": True})
+    eps_v: float = field(default=1e-3, metadata=_bound("m/s", low=0.0))
+    eps_y: float = field(default=1e-3, metadata=_bound("m", low=0.0))
+    stance_timeout: float = field(default=5.0, metadata=_bound("s", low=0.0))
+    rtol: float = field(default=1e-12, metadata=_bound("", low=1e-15, high=1e-3,
                                                        low_closed=True, high_closed=True))
-    atol: float = field(default=1e-12, metadata=_bound("atol", "", low=1e-15, high=1e-3,
+    atol: float = field(default=1e-12, metadata=_bound("", low=1e-15, high=1e-3,
                                                        low_closed=True, high_closed=True))
 
     @property
