@@ -94,7 +94,7 @@ def ellipj(u: float, m: float) -> tuple[float, float, float, float]:
     return _descend(u, m, n, a[n], c, 0)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _descend(u: float, m: float, n: int, a_n: float, ratio: np.ndarray,
              at: int) -> tuple[float, float, float, float]:
     """ellipj from the AGM sequence of m: its last index n, a[n] and c[i] / a[i] in
@@ -192,20 +192,29 @@ def motion(phi: float, phidot: float, lp: float, g: float, t0: float) -> np.ndar
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def evaluate(mo: np.ndarray, t: float) -> tuple[float, float]:
     """(phi, phi') of the motion ``mo`` at time t (s)."""
-    if mo[M_KIND] == REST:
-        return mo[M_U0], 0.0
-    u = mo[M_U0] + mo[M_RATE] * (t - mo[M_T0])
-    sn, cn, dn, am = _descend(u, mo[M_PARAM], int(mo[M_AGM_N]), mo[M_AGM_A], mo, M_AGM_RATIO)
-    kappa, omega = mo[M_KAPPA], mo[M_OMEGA]
-    if mo[M_KIND] == LIBRATION:
+    return evaluate_at(mo, 0, t)
+
+
+@njit(cache=True, _nrt=False)
+def evaluate_at(arr: np.ndarray, at: int, t: float) -> tuple[float, float]:
+    """:func:`evaluate` of the motion stored in ``arr`` from index ``at`` on (a swing segment
+    holds one): read in place, as a slice would cost a reference count per evaluation."""
+    if arr[at + M_KIND] == REST:
+        return arr[at + M_U0], 0.0
+    u = arr[at + M_U0] + arr[at + M_RATE] * (t - arr[at + M_T0])
+    sn, cn, dn, am = _descend(u, arr[at + M_PARAM], int(arr[at + M_AGM_N]), arr[at + M_AGM_A],
+                              arr, at + M_AGM_RATIO)
+    kappa, omega = arr[at + M_KAPPA], arr[at + M_OMEGA]
+    if arr[at + M_KIND] == LIBRATION:
         return 2.0 * math.atan2(kappa * sn, dn), 2.0 * kappa * omega * cn
-    return 2.0 * am, 2.0 * mo[M_SIGMA] * kappa * omega * dn
+    return 2.0 * am, 2.0 * arr[at + M_SIGMA] * kappa * omega * dn
 
 
-@njit(cache=True)
-def max_rate(mo: np.ndarray) -> float:
-    """Largest |phi'| the motion reaches, rad/s (at the bottom of the swing)."""
-    return 2.0 * mo[M_KAPPA] * mo[M_OMEGA]
+@njit(cache=True, _nrt=False)
+def max_rate(mo: np.ndarray, at: int = 0) -> float:
+    """Largest |phi'| the motion (stored in ``mo`` from index ``at`` on) reaches, rad/s (at the
+    bottom of the swing)."""
+    return 2.0 * mo[at + M_KAPPA] * mo[at + M_OMEGA]

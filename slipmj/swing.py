@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
-from slipmj.pendulum import N_MOTION, evaluate, max_rate, motion
+from slipmj.pendulum import N_MOTION, evaluate_at, max_rate, motion
 
 SEG_PENDULUM, SEG_HOLD, SEG_BLEND, SEG_RAMP, SEG_CUSTOM = 0.0, 1.0, 2.0, 3.0, 4.0
 SEG_N = 2 + N_MOTION  # kind, the pendulum motion (N_MOTION), g / l_p
@@ -81,12 +81,12 @@ def ramp_segment(phi_r: float, t_a: float, omega: float, phi_max: float) -> np.n
     return seg
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def evaluate_segment(seg: np.ndarray, t: float) -> tuple[float, float, float]:
     """(phi, phi', phi'') of the motion ``seg`` at time t (s)."""
     kind = seg[0]
     if kind == SEG_PENDULUM:
-        phi, rate = evaluate(seg[_P_MOTION:_P_MOTION + N_MOTION], t)
+        phi, rate = evaluate_at(seg, _P_MOTION, t)
         return phi, rate, -seg[_P_W2] * math.sin(phi)
     if kind == SEG_HOLD:
         return seg[1], 0.0, 0.0
@@ -111,12 +111,12 @@ def evaluate_segment(seg: np.ndarray, t: float) -> tuple[float, float, float]:
     return phi, seg[_R_OMEGA], 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def segment_max_rate(seg: np.ndarray) -> float:
     """An upper bound of |phi'| over the motion, rad/s (sets the touchdown scan's interval)."""
     kind = seg[0]
     if kind == SEG_PENDULUM:
-        return max_rate(seg[_P_MOTION:_P_MOTION + N_MOTION])
+        return max_rate(seg, _P_MOTION)
     if kind == SEG_HOLD:
         return 0.0
     if kind == SEG_BLEND:
@@ -124,3 +124,22 @@ def segment_max_rate(seg: np.ndarray) -> float:
         return (abs(seg[_B_W0]) + 3.0 * abs(seg[_B_C3]) * T * T
                 + 4.0 * abs(seg[_B_C4]) * T**3 + 5.0 * abs(seg[_B_C5]) * T**4)
     return seg[_R_OMEGA]
+
+
+@njit(cache=True, _nrt=False)
+def segment_angle_bounds(seg: np.ndarray, t0: float, phi0: float, rate0: float,
+                         t: float) -> tuple[float, float]:
+    """An interval sure to hold the motion's angle at time t, from its (phi, phi') at t0
+    (rad): the rate bound of :func:`segment_max_rate`, and for a pendulum the tighter
+    ``phi0 + phi0' (t - t0) +- (g / l_p) (t - t0)^2 / 2`` (|phi''| <= g / l_p). A rule's own
+    kind gets no bound (its rate bound is the rule's word, not a proof)."""
+    if seg[0] == SEG_CUSTOM:
+        return -math.inf, math.inf
+    dt = abs(t - t0)
+    reach = abs(segment_max_rate(seg)) * dt
+    lo, hi = phi0 - reach, phi0 + reach
+    if seg[0] == SEG_PENDULUM:
+        mid = phi0 + rate0 * (t - t0)
+        bend = 0.5 * seg[_P_W2] * dt * dt
+        lo, hi = max(lo, mid - bend), min(hi, mid + bend)
+    return lo, hi

@@ -8,7 +8,17 @@ import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as scipy_tableau
 
 from slipmj.analytic import dop853_tableau as tableau
-from slipmj.analytic.dynamics import GUARD_TAKEOFF, guard, rhs, stance_params
+from slipmj.analytic.dynamics import (
+    GUARD_TAKEOFF,
+    P_FOOT_X,
+    P_FOOT_Y,
+    P_GRAVITY,
+    P_K_OVER_M,
+    P_REST,
+    guard,
+    rhs,
+    stance_params,
+)
 from slipmj.analytic.integrator import WORK_ROWS, dop853_step, locate_event
 
 P = stance_params(80.0, 9.81, 20_000.0, 1.0, 0.0, 0.0)
@@ -95,6 +105,10 @@ def test_unrolled_step_is_the_loops_to_the_last_bit():
         rhs(s, P, f)
         a, fa, b, fb = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
         err_loops = dop853_step_loops(s, f, h, P, k1, a, fa, 1e-12, 1e-12)
-        err = dop853_step4(s, f, h, P, k2, b, fb, 1e-12, 1e-12)
+        err, *out = dop853_step4(*s, *f, h, P[P_FOOT_X], P[P_FOOT_Y], P[P_K_OVER_M],
+                                 P[P_REST], P[P_GRAVITY], 1e-12, 1e-12)
         assert err == err_loops
-        assert a.tobytes() == b.tobytes() and fa.tobytes() == fb.tobytes()
+        assert a.tobytes() == np.array(out[:4]).tobytes()
+        assert fa.tobytes() == np.array(out[4:]).tobytes()
+        err_step = dop853_step(s, f, h, P, k2, b, fb, 1e-12, 1e-12)  # (the dispatching step)
+        assert err_step == err and a.tobytes() == b.tobytes() and fa.tobytes() == fb.tobytes()

@@ -21,7 +21,9 @@ from slipmj.swing import (
     blend_segment,
     evaluate_segment,
     hold_segment,
+    pendulum_segment,
     ramp_segment,
+    segment_angle_bounds,
     segment_max_rate,
 )
 
@@ -135,3 +137,36 @@ def test_strategy_from_a_toml_table():
     assert from_mapping({"name": "retraction", "alpha_r_deg": 66, "omega_deg_s": 20}) == \
         Retraction(66, 20)
     assert from_mapping({"name": "pendulum", "adapt": False}) == Pendulum(adapt=False)
+
+
+def _kinds_of_segment(rng):
+    """Random segments of every built-in kind, pendulums librating and circulating."""
+    for _ in range(40):
+        yield pendulum_segment(rng.uniform(-1.5, 1.5), rng.uniform(-14.0, 14.0),
+                               rng.uniform(0.08, 0.3), 9.81, rng.uniform(-0.2, 0.2))
+    yield hold_segment(0.3)
+    yield blend_segment(0.0, 0.15, 0.4, 3.0, -0.3)
+    yield ramp_segment(-0.4, 0.05, math.radians(50), 0.0)
+
+
+def test_angle_bounds_hold_the_motion_everywhere():
+    """segment_angle_bounds, which lets the flight scan skip evaluating the swing, is a proof:
+    from (phi, phi') at any t0, the angle at any t lies inside it (sampled densely), and it
+    is narrow for a pendulum over a scan interval (second order in t - t0)."""
+    rng = np.random.default_rng(5)
+    for seg in _kinds_of_segment(rng):
+        for t0 in rng.uniform(-0.1, 0.5, 6):
+            phi0, rate0, _ = evaluate_segment(seg, t0)
+            for t in t0 + np.linspace(-0.3, 0.3, 61):
+                lo, hi = segment_angle_bounds(seg, t0, phi0, rate0, t)
+                phi = evaluate_segment(seg, t)[0]
+                assert lo - 1e-12 <= phi <= hi + 1e-12, (seg[0], t0, t, lo, phi, hi)
+    seg = pendulum_segment(0.3, -4.0, 0.15, 9.81, 0.0)
+    lo, hi = segment_angle_bounds(seg, 0.0, 0.3, -4.0, 0.01)
+    assert hi - lo == pytest.approx(9.81 / 0.15 * 0.01**2)  # (g / l_p) dt^2, not 2 |phi'|max dt
+
+
+def test_a_rules_own_motion_gets_no_angle_bound():
+    seg = np.zeros(SEG_N)
+    seg[0] = 4.0  # SEG_CUSTOM: its rate bound is the rule's word, not checked
+    assert segment_angle_bounds(seg, 0.0, 0.1, 0.0, 0.01) == (-math.inf, math.inf)

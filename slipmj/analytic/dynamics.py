@@ -39,27 +39,33 @@ def stance_params(mass: float, gravity: float, stiffness: float, rest_length: fl
     return p
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def flow(x: float, y: float, vx: float, vy: float, foot_x: float, foot_y: float,
+         k_over_m: float, rest: float, gravity: float) -> tuple[float, float, float, float]:
+    """Time derivative of the stance state (x, y, vx, vy), all scalars: the form the unrolled
+    integrator step keeps in registers (inlined into its caller at numba's level)."""
+    xr = x - foot_x
+    yr = y - foot_y
+    length = math.sqrt(xr * xr + yr * yr)
+    a = k_over_m * (rest - length) / length  # = k / M * (l0 - l) / l
+    return vx, vy, a * xr, a * yr - gravity
+
+
+@njit(cache=True, _nrt=False)
 def rhs(s: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
     """Time derivative of the stance state ``s`` into ``out`` (both shape (4,))."""
-    xr = s[0] - p[P_FOOT_X]
-    y = s[1] - p[P_FOOT_Y]
-    length = math.sqrt(xr * xr + y * y)
-    a = p[P_K_OVER_M] * (p[P_REST] - length) / length  # = k / M * (l0 - l) / l
-    out[0] = s[2]
-    out[1] = s[3]
-    out[2] = a * xr
-    out[3] = a * y - p[P_GRAVITY]
+    out[0], out[1], out[2], out[3] = flow(s[0], s[1], s[2], s[3], p[P_FOOT_X], p[P_FOOT_Y],
+                                          p[P_K_OVER_M], p[P_REST], p[P_GRAVITY])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def leg_length(s: np.ndarray, p: np.ndarray) -> float:
     xr = s[0] - p[P_FOOT_X]
     yr = s[1] - p[P_FOOT_Y]
     return math.sqrt(xr * xr + yr * yr)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def guard(kind: int, s: np.ndarray, p: np.ndarray) -> float:
     """Value of stance guard ``kind`` (a ``GUARD_*``) at state ``s``."""
     if kind == GUARD_TAKEOFF:
@@ -67,7 +73,7 @@ def guard(kind: int, s: np.ndarray, p: np.ndarray) -> float:
     return s[1] - p[P_GROUND]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def guard_rate(kind: int, s: np.ndarray, f: np.ndarray, p: np.ndarray) -> float:
     """Time derivative of guard ``kind`` at state ``s`` with ``f = rhs(s)`` (for Newton)."""
     if kind == GUARD_TAKEOFF:

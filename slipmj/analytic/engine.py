@@ -76,7 +76,7 @@ from slipmj.strategies.base import (
     N_MP,
 )
 from slipmj.strategies.dispatch import apex_segments, decides_at_apex, takeoff_segments
-from slipmj.swing import evaluate_segment, segment_max_rate
+from slipmj.swing import evaluate_segment, segment_angle_bounds, segment_max_rate
 
 # Columns of the per-step record array; row i is step i+1 (touchdown i+1 to touchdown i+2).
 (REC_TD_T, REC_TD_PHI, REC_TD_FOOT_X, REC_LEG, REC_TO_T, REC_TO_VX, REC_TO_VY, REC_TO_PHI,
@@ -101,9 +101,10 @@ MIN_STEP = 1e-14     # s, below this the integration has failed
 TD_SCAN_MAX = 1e-2   # s, longest interval between two looks at the front foot's height
 TD_SCAN_ANGLE = 0.1  # rad, most the front leg may swing between two looks
 AT_REST = 1e-9       # relative: a stance leg this close to l0 has just landed
+SIDE_MARGIN = 1e-9   # m and rad: _foot_side's margin over rounding
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _legs(t: float, com: np.ndarray, segs: np.ndarray, stance: int, foot_x: float,
           foot_y: float, out: np.ndarray) -> None:
     """Both legs' (phi, phi') at time t into out[0:4]: swing motions, or geometry in stance."""
@@ -116,7 +117,15 @@ def _legs(t: float, com: np.ndarray, segs: np.ndarray, stance: int, foot_x: floa
         out[2 * leg + 1] = rate
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
+def _copy(dst: np.ndarray, src: np.ndarray) -> None:
+    """dst[:] = src for the loop's small state vectors, element by element: a slice
+    assignment checks for overlap and counts references, several times per integrator step."""
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
+
+
+@njit(cache=True, _nrt=False)
 def _flight_com(t: float, t0: float, com0: np.ndarray, g: float, out: np.ndarray) -> None:
     """Ballistic CoM at time t from the state com0 at t0."""
     dt = t - t0
@@ -126,29 +135,57 @@ def _flight_com(t: float, t0: float, com0: np.ndarray, g: float, out: np.ndarray
     out[3] = com0[3] - g * dt
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _foot(t: float, t0: float, com0: np.ndarray, seg: np.ndarray, g: float,
-          rest: float) -> tuple[float, float, float, float]:
-    """Front foot (x, y) at time t in flight, and its velocity (m, m/s)."""
+          rest: float) -> tuple[float, float, float, float, float, float]:
+    """Front foot (x, y) at time t in flight, its velocity (m, m/s), and the leg's
+    (phi, phi')."""
     dt = t - t0
     y = com0[1] + com0[3] * dt - 0.5 * g * dt * dt
     phi, rate, _ = evaluate_segment(seg, t)
     s, c = math.sin(phi), math.cos(phi)
     return (com0[0] + com0[2] * dt - rest * s, y - rest * c,
-            com0[2] - rest * c * rate, com0[3] - g * dt + rest * s * rate)
+            com0[2] - rest * c * rate, com0[3] - g * dt + rest * s * rate, phi, rate)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
+def _foot_side(t: float, t0: float, com0: np.ndarray, seg: np.ndarray, g: float, rest: float,
+               level: float, t_known: float, phi_known: float, rate_known: float) -> int:
+    """Where the front foot surely is at time t relative to the ground ``level``, without
+    evaluating its motion: 1 above, -1 on or below, 0 not sure. The CoM's height is the exact
+    one of :func:`_foot` (same arithmetic); the leg's angle is bounded from its last evaluated
+    (phi, phi') at ``t_known`` (:func:`slipmj.swing.segment_angle_bounds`), with a margin far
+    above rounding so that a sure answer is the sign :func:`_foot` would give."""
+    dt = t - t0
+    y = com0[1] + com0[3] * dt - 0.5 * g * dt * dt
+    lo, hi = segment_angle_bounds(seg, t_known, phi_known, rate_known, t)
+    lo, hi = lo - SIDE_MARGIN, hi + SIDE_MARGIN
+    if not hi - lo < math.pi:
+        c_max, c_min = 1.0, -1.0
+    else:  # cos over [lo, hi]: largest at a multiple of 2 pi inside, else at an end
+        c_lo, c_hi = math.cos(lo), math.cos(hi)
+        c_max = 1.0 if math.floor(hi / (2.0 * math.pi)) * 2.0 * math.pi >= lo \
+            else max(c_lo, c_hi)
+        c_min = -1.0 if (math.floor((hi - math.pi) / (2.0 * math.pi)) * 2.0 * math.pi
+                         + math.pi >= lo) else min(c_lo, c_hi)
+    if y - rest * c_max - level > SIDE_MARGIN:
+        return 1
+    if y - rest * c_min - level < -SIDE_MARGIN:
+        return -1
+    return 0
+
+
+@njit(cache=True, _nrt=False)
 def _foot_root(ta: float, tb: float, target: float, vertical: bool, t0: float,
                com0: np.ndarray, seg: np.ndarray, g: float, rest: float) -> float:
     """Time in [ta, tb] at which the foot's y (``vertical``) or x reaches ``target``, with the
     sign at ta on one side and at tb on the other: Newton kept inside the shrinking bracket,
     within EVENT_TIME_TOL."""
-    xa, ya, _, _ = _foot(ta, t0, com0, seg, g, rest)
+    xa, ya, _, _, _, _ = _foot(ta, t0, com0, seg, g, rest)
     side_a = (ya if vertical else xa) - target > 0.0
     c = 0.5 * (ta + tb)
     for _ in range(100):
-        x, y, vx, vy = _foot(c, t0, com0, seg, g, rest)
+        x, y, vx, vy, _, _ = _foot(c, t0, com0, seg, g, rest)
         value = (y if vertical else x) - target
         rate = vy if vertical else vx
         if (value > 0.0) == side_a and value != 0.0:
@@ -321,11 +358,11 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
                     dt_to = locate_event(GUARD_TAKEOFF, True, s, f, h, g0, g1, p, k, se2, fe2)
                     if event < 0 or dt_to < dt:
                         dt, event = dt_to, GUARD_TAKEOFF
-                        se[:] = se2
-                        fe[:] = fe2
+                        _copy(se, se2)
+                        _copy(fe, fe2)
                 if event >= 0:
-                    s1[:] = se
-                    f1[:] = fe
+                    _copy(s1, se)
+                    _copy(f1, fe)
                 while sampling and i_next * sample_dt <= t + dt:
                     ts = i_next * sample_dt
                     state_after(s, f, ts - t, p, k, com, se2)
@@ -335,8 +372,8 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
                     n_smp += 1
                     i_next += 1
                 t += dt
-                s[:] = s1
-                f[:] = f1
+                _copy(s, s1)
+                _copy(f, f1)
                 e = energy(mass, gravity, stiffness, rest, s[1], s[2], s[3], leg_length(s, p))
                 drift = max(drift, abs(e - e0) / e0)
                 h = h_next
@@ -371,7 +408,7 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
 
         # ---- flight: closed form; only the front foot may land, and only from above ----
         flight_t0 = t
-        com0[:] = s
+        _copy(com0, s)
         t_apex = t + com0[3] / gravity
         switched = True  # footfalls: the coming touchdown's level has taken over
         if footfalls:
@@ -386,7 +423,8 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
         scan = TD_SCAN_MAX if rate * TD_SCAN_MAX <= TD_SCAN_ANGLE else TD_SCAN_ANGLE / rate
         seg = segs[front]
         ta = t
-        xa, ya, _, _ = _foot(ta, flight_t0, com0, seg, gravity, rest)
+        xa, ya, _, _, phi_k, rate_k = _foot(ta, flight_t0, com0, seg, gravity, rest)
+        t_k = ta
         ca = cell(edges, xa)
         clear = ya - ground[ca] > 0.0
         t_event = t_ground
@@ -420,13 +458,24 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
                 rate = segment_max_rate(seg)
                 scan = TD_SCAN_MAX if rate * TD_SCAN_MAX <= TD_SCAN_ANGLE else \
                     TD_SCAN_ANGLE / rate
-                xa, ya, _, _ = _foot(ta, flight_t0, com0, seg, gravity, rest)
+                xa, ya, _, _, phi_k, rate_k = _foot(ta, flight_t0, com0, seg, gravity, rest)
+                t_k = ta
                 ca = cell(edges, xa)
                 clear = ya - ground[ca] > 0.0  # a foot put below ground passes through it
             tb = min(ta + scan, t_ground)
             if (apex_due or not switched) and tb >= t_apex:  # (apex decision, footfalls)
                 tb = t_apex
-            xb, yb, _, _ = _foot(tb, flight_t0, com0, seg, gravity, rest)
+            if footfalls and tb != t_apex:
+                # Flat ground: where the foot surely stays on its side (or rises above), the
+                # scan point's outcome is known without evaluating the motion.
+                side = _foot_side(tb, flight_t0, com0, seg, gravity, rest, ground[0], t_k,
+                                  phi_k, rate_k)
+                if side > 0 or (side < 0 and not clear):
+                    clear = clear or side > 0
+                    ta = tb
+                    continue
+            xb, yb, _, _, phi_k, rate_k = _foot(tb, flight_t0, com0, seg, gravity, rest)
+            t_k = tb
             cb = cell(edges, xb)
             # Walk through the step edges the foot crossed in (ta, tb], one block at a time.
             while True:
@@ -441,7 +490,7 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
                 c_next = ca + 1 if cb > ca else ca - 1
                 edge = edges[ca] if cb > ca else edges[ca - 1]
                 tc = _foot_root(ta, tb, edge, False, flight_t0, com0, seg, gravity, rest)
-                _, yc, _, _ = _foot(tc, flight_t0, com0, seg, gravity, rest)
+                _, yc, _, _, _, _ = _foot(tc, flight_t0, com0, seg, gravity, rest)
                 if clear and yc - ground[ca] <= 0.0:  # landed on this block before the edge
                     t_event = _foot_root(ta, tc, ground[ca], True, flight_t0, com0, seg,
                                          gravity, rest)

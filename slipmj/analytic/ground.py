@@ -13,13 +13,13 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def cell(edges: np.ndarray, x: float) -> int:
     """Index into ``levels`` of the ground at x (an edge belongs to the level after it)."""
     return int(np.searchsorted(edges, x, side="right"))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def height(edges: np.ndarray, levels: np.ndarray, x: float) -> float:
     if edges.shape[0] == 0:
         return levels[0]

@@ -19,7 +19,16 @@ from numba import njit
 
 from slipmj.analytic.dop853_tableau import E3, E5, N_STAGES, A, B
 from slipmj.analytic.dop853_unrolled import dop853_step4
-from slipmj.analytic.dynamics import guard, guard_rate, rhs
+from slipmj.analytic.dynamics import (
+    P_FOOT_X,
+    P_FOOT_Y,
+    P_GRAVITY,
+    P_K_OVER_M,
+    P_REST,
+    guard,
+    guard_rate,
+    rhs,
+)
 
 SAFETY = 0.9
 MIN_FACTOR = 0.2
@@ -29,7 +38,7 @@ EVENT_TIME_TOL = 1e-13  # s, width of the final bracket around an event time
 WORK_ROWS = N_STAGES + 2  # rows of the scratch array k: the stages, f_new, one stage input
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # (a branch: its callers call the step itself)
 def dop853_step(s: np.ndarray, f: np.ndarray, h: float, p: np.ndarray, k: np.ndarray,
                 s_new: np.ndarray, f_new: np.ndarray, rtol: float, atol: float) -> float:
     """One DOP853 step of length ``h`` from ``s`` (with ``f = rhs(s)``).
@@ -40,7 +49,10 @@ def dop853_step(s: np.ndarray, f: np.ndarray, h: float, p: np.ndarray, k: np.nda
     (:mod:`.dop853_unrolled`, the same arithmetic in the same order).
     """
     if s.shape[0] == 4:
-        return dop853_step4(s, f, h, p, k, s_new, f_new, rtol, atol)
+        err, s_new[0], s_new[1], s_new[2], s_new[3], f_new[0], f_new[1], f_new[2], f_new[3] = \
+            dop853_step4(s[0], s[1], s[2], s[3], f[0], f[1], f[2], f[3], h, p[P_FOOT_X],
+                         p[P_FOOT_Y], p[P_K_OVER_M], p[P_REST], p[P_GRAVITY], rtol, atol)
+        return err
     return dop853_step_loops(s, f, h, p, k, s_new, f_new, rtol, atol)
 
 
@@ -81,7 +93,7 @@ def dop853_step_loops(s: np.ndarray, f: np.ndarray, h: float, p: np.ndarray, k: 
     return abs(h) * err5 / math.sqrt((err5 + 0.01 * err3) * n)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def step_factor(err: float) -> float:
     """Factor for the next step length from the error norm of the last one."""
     if err == 0.0:
