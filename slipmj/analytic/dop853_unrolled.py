@@ -13,8 +13,8 @@ from slipmj.analytic.dynamics import flow
 
 
 @njit(cache=True, _nrt=False)
-def dop853_step4(s0, s1, s2, s3, f0, f1, f2, f3, h, foot_x, foot_y, k_over_m, rest, gravity,
-                 rtol, atol):
+def dop853_step4(s0, s1, s2, s3, f0, f1, f2, f3, h, foot_x, foot_y, k_over_m, rest,
+                 gravity, rtol, atol):
     """One step of length h from (s0..s3) with derivative (f0..f3); returns
     (error norm, the 8th-order solution's 4 components, its derivative's 4). The flow's
     parameters are those of :func:`slipmj.analytic.dynamics.flow`."""
