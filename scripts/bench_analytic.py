@@ -72,11 +72,11 @@ def counted(module, name):
         calls[name] += 1
         return f(*a, **k)
     setattr(module, name, wrapper)
-for module, name in ((integrator, "dop853_step4"), (dynamics, "rhs"), (integrator, "rhs"),
+import slipmj.analytic.dop853_unrolled as unrolled
+# every flow evaluation: the unrolled step's own, and rhs's (at a step's start, in events)
+for module, name in ((integrator, "dop853_step4"), (dynamics, "flow"), (unrolled, "flow"),
                      (pendulum, "_descend"), (integrator, "locate_event")):
     counted(module, name)
-import slipmj.analytic.dop853_unrolled as unrolled
-counted(unrolled, "rhs")
 code, rec, *_ = analytic.run_raw(GaitInit(speed=1.2, vy0=0.8, attack_deg=82.0, phi0=0.2,
                                           lp0=0.15), ModelParams(),
                                  RunSettings(steps=%d, rtol=1e-12, atol=1e-12))
@@ -175,7 +175,7 @@ def main() -> None:
         "speedup_simulate": t_scipy / t_sim,
         "speedup_engine": t_scipy / t_engine,
         "integrator_steps_per_stance": counts["dop853_step4"] / stances,
-        "rhs_per_stance": (counts.get("rhs", 0)) / stances,
+        "rhs_per_stance": counts.get("flow", 0) / stances,
         "event_locations": counts.get("locate_event", 0),
         "pendulum_evaluations_per_step": counts["_descend"] / STEPS,
         "dop853_step_s": unit["dop853_step"],

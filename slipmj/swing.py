@@ -44,7 +44,9 @@ def pendulum_segment(phi: float, phidot: float, lp: float, g: float, t0: float) 
     """The exact pendulum through (phi, phi') at t0 with length lp (m) under gravity g."""
     seg = np.zeros(SEG_N)
     seg[0] = SEG_PENDULUM
-    seg[_P_MOTION:_P_MOTION + N_MOTION] = motion(phi, phidot, lp, g, t0)
+    mo = motion(phi, phidot, lp, g, t0)
+    for i in range(N_MOTION):  # (element by element: see analytic.engine.copy_into)
+        seg[_P_MOTION + i] = mo[i]
     seg[_P_W2] = g / lp
     return seg
 

@@ -32,6 +32,7 @@ from slipmj.analytic.engine import (
     ST_VY,
     ST_X,
     ST_Y,
+    copy_into,
     run_hybrid,
 )
 from slipmj.mechanics import attack_to_leg_angle, start_state
@@ -104,8 +105,9 @@ def run_range(gaits: np.ndarray, states: np.ndarray, segs: np.ndarray, sps: np.n
             gait_start(code, sps[i], lps[i], gravity, rest, g[G_SPEED], g[G_VY0], g[G_ATTACK],
                        g[G_PHI0], foot_y, state, start_segs)
         else:
-            state[:] = states[i]
-            start_segs[:] = segs[i]
+            copy_into(state, states[i])
+            for leg in range(2):
+                copy_into(start_segs[leg], segs[i, leg])
         outcome, rec, end, end_segs, drift, _smp = run_hybrid(
             mass, gravity, stiffness, rest, code, sps[i], edges, levels, state, start_segs,
             steps, apex_stop, stance_timeout, rtol, atol, 0.0, work_limit)
@@ -116,8 +118,9 @@ def run_range(gaits: np.ndarray, states: np.ndarray, segs: np.ndarray, sps: np.n
         out_code[i] = outcome
         out_steps[i] = touchdowns - 1
         out_drift[i] = drift
-        out_end[i] = end
-        out_segs[i] = end_segs
+        copy_into(out_end[i], end)
+        for leg in range(2):
+            copy_into(out_segs[i, leg], end_segs[leg])
         if keep == 2 or (keep == 1 and outcome == 0):
             if n_kept == kept.shape[0]:
                 grown = np.empty((2 * n_kept, steps + 1, N_REC))

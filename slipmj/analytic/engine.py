@@ -118,11 +118,12 @@ def _legs(t: float, com: np.ndarray, segs: np.ndarray, stance: int, foot_x: floa
 
 
 @njit(cache=True, _nrt=False)
-def _copy(dst: np.ndarray, src: np.ndarray) -> None:
-    """dst[:] = src for the loop's small state vectors, element by element: a slice
-    assignment checks for overlap and counts references, several times per integrator step."""
+def copy_into(dst: np.ndarray, src: np.ndarray, at: int = 0) -> None:
+    """dst[at:at + len(src)] = src, element by element. A slice assignment checks for overlap
+    and counts references (several times per integrator step), and compiles a shape check
+    with a formatted error message: seconds of numba's time for each engine built."""
     for i in range(src.shape[0]):
-        dst[i] = src[i]
+        dst[at + i] = src[i]
 
 
 @njit(cache=True, _nrt=False)
@@ -210,11 +211,12 @@ def _write_sample(buf: np.ndarray, n: int, t: float, com: np.ndarray, legs: np.n
     """Append one sample row (growing ``buf`` when full); returns the buffer."""
     if n == buf.shape[0]:
         grown = np.empty((2 * buf.shape[0] + 16, N_SMP))
-        grown[:n] = buf[:n]
+        for i in range(n):
+            copy_into(grown[i], buf[i])
         buf = grown
     buf[n, SMP_T] = t
-    buf[n, SMP_X:SMP_VY + 1] = com
-    buf[n, SMP_PHI0:SMP_PHIDOT1 + 1] = legs
+    copy_into(buf[n], com, SMP_X)
+    copy_into(buf[n], legs, SMP_PHI0)
     buf[n, SMP_LP] = lp
     buf[n, SMP_STANCE] = stance
     buf[n, SMP_FOOT_X] = foot_x if stance >= 0 else math.nan
@@ -283,7 +285,7 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
     at_apex = decides_at_apex(code)
 
     t = state[ST_T]
-    s[:] = state[ST_X:ST_VY + 1]
+    copy_into(s, state[ST_X:ST_VY + 1])
     lp = state[ST_LP]
     e0 = state[ST_E0]
     sampling = sample_dt > 0.0
@@ -358,11 +360,11 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
                     dt_to = locate_event(GUARD_TAKEOFF, True, s, f, h, g0, g1, p, k, se2, fe2)
                     if event < 0 or dt_to < dt:
                         dt, event = dt_to, GUARD_TAKEOFF
-                        _copy(se, se2)
-                        _copy(fe, fe2)
+                        copy_into(se, se2)
+                        copy_into(fe, fe2)
                 if event >= 0:
-                    _copy(s1, se)
-                    _copy(f1, fe)
+                    copy_into(s1, se)
+                    copy_into(f1, fe)
                 while sampling and i_next * sample_dt <= t + dt:
                     ts = i_next * sample_dt
                     state_after(s, f, ts - t, p, k, com, se2)
@@ -372,8 +374,8 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
                     n_smp += 1
                     i_next += 1
                 t += dt
-                _copy(s, s1)
-                _copy(f, f1)
+                copy_into(s, s1)
+                copy_into(f, f1)
                 e = energy(mass, gravity, stiffness, rest, s[1], s[2], s[3], leg_length(s, p))
                 drift = max(drift, abs(e - e0) / e0)
                 h = h_next
@@ -398,7 +400,8 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
             hind = stance
             front = 1 - stance
             phi_f, w_f, _ = evaluate_segment(segs[front], t)
-            hs[H_T], hs[H_X:H_X + 4] = t, s
+            hs[H_T] = t
+            copy_into(hs, s, H_X)
             hs[H_PHI0 + 2 * hind], hs[H_PHI0 + 2 * hind + 1] = phi_to, w_to
             hs[H_PHI0 + 2 * front], hs[H_PHI0 + 2 * front + 1] = phi_f, w_f
             hs[H_FRONT], hs[H_FOOT_X], hs[H_FOOT_Y], hs[H_LP] = front, fx, fy, lp
@@ -408,7 +411,7 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
 
         # ---- flight: closed form; only the front foot may land, and only from above ----
         flight_t0 = t
-        _copy(com0, s)
+        copy_into(com0, s)
         t_apex = t + com0[3] / gravity
         switched = True  # footfalls: the coming touchdown's level has taken over
         if footfalls:
@@ -448,7 +451,9 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
                         lp, front, com, legs)
                 _flight_com(t_apex, flight_t0, com0, gravity, com)
                 _legs(t_apex, com, segs, -1, 0.0, 0.0, legs)
-                hs[H_T], hs[H_X:H_X + 4], hs[H_PHI0:H_PHI0 + 4] = t_apex, com, legs
+                hs[H_T] = t_apex
+                copy_into(hs, com, H_X)
+                copy_into(hs, legs, H_PHI0)
                 hs[H_X + 3] = 0.0
                 hs[H_FRONT], hs[H_FOOT_X], hs[H_FOOT_Y], hs[H_LP] = \
                     front, p[P_FOOT_X], p[P_FOOT_Y], lp
@@ -570,7 +575,7 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
     end = np.empty(N_ST)
     end[ST_PHASE] = PHASE_STANCE if in_stance else PHASE_FLIGHT
     end[ST_T] = t
-    end[ST_X:ST_VY + 1] = s
+    copy_into(end, s, ST_X)
     end[ST_LEG] = float(end_stance if in_stance else front)
     end[ST_FOOT_X] = p[P_FOOT_X] if in_stance else math.nan
     end[ST_FOOT_Y] = p[P_FOOT_Y] if in_stance else math.nan

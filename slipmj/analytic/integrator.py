@@ -107,8 +107,9 @@ def state_after(s0: np.ndarray, f0: np.ndarray, dt: float, p: np.ndarray, k: np.
                 out: np.ndarray, f_out: np.ndarray) -> None:
     """State a time ``dt`` (within one accepted step) after ``s0``, by one fresh DOP853 step."""
     if dt == 0.0:
-        out[:] = s0
-        f_out[:] = f0
+        for i in range(s0.shape[0]):  # (element by element: see engine.copy_into)
+            out[i] = s0[i]
+            f_out[i] = f0[i]
     else:
         dop853_step(s0, f0, dt, p, k, out, f_out, 1.0, 1.0)
 
