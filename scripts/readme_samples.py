@@ -83,6 +83,15 @@ def _blocks(lines: list[str]) -> list[tuple[str, int, int]]:
     return found
 
 
+# Dependencies' versions in a sample (``mujoco 4.1.0``) are what was installed when it was
+# written; a fresh install may resolve a newer one, which is no drift of slipmj's output.
+_DEPENDENCY_VERSION = re.compile(r"\b(mujoco) \d+(\.\d+)+")
+
+
+def _comparable(lines: list[str]) -> list[str]:
+    return [_DEPENDENCY_VERSION.sub(r"\1 <version>", line) for line in lines]
+
+
 def check(write: bool = False, names: list[str] | None = None) -> list[str]:
     """Regenerate the samples (all, or ``names``) in README.md and the docs/ pages; return a
     diff per drifted sample (and rewrite the page if ``write``)."""
@@ -97,7 +106,7 @@ def check(write: bool = False, names: list[str] | None = None) -> list[str]:
                 drift.append(f"{page.name} marker names an unknown sample {name!r}")
                 continue
             new = SAMPLES[name]().splitlines()
-            if new != lines[start:end]:
+            if _comparable(new) != _comparable(lines[start:end]):
                 drift.append("\n".join(difflib.unified_diff(
                     lines[start:end], new, f"{page.name} ({name})", f"{name} now",
                     lineterm="")))

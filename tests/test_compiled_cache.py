@@ -116,14 +116,15 @@ GAIT = ("import slipmj; r = slipmj.simulate(slipmj.GaitInit(speed=5.0, vy0=0.9, 
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("engine", "name", "old", "new"), [
-    ("analytic", "analytic/dynamics.py", "a = p[P_K_OVER_M] * (", "a = 1.1 * p[P_K_OVER_M] * ("),
+    ("analytic", "analytic/dynamics.py", "a = k_over_m * (", "a = 1.1 * k_over_m * ("),
     ("mujoco", "swing.py", "seg[1] = phi\n", "seg[1] = phi + 0.02\n"),
 ], ids=["stance-stiffness", "held-angle"])
 def test_an_edit_in_a_copy_of_the_package_changes_the_next_run(tmp_path, engine, name, old,
                                                                new):
-    """The issue's two edits in a copy of the package: the stiffness in ``dynamics.rhs``
-    (analytic stance) and the held angle of ``swing.hold_segment`` (the swing legs MuJoCo's hip
-    servos track); each changes the next run's result, which equals a run from a cold cache."""
+    """The issue's two edits in a copy of the package: the stiffness in ``dynamics.flow``
+    (analytic stance, inlined into the unrolled integrator step of another module) and the
+    held angle of ``swing.hold_segment`` (the swing legs MuJoCo's hip servos track); each
+    changes the next run's result, which equals a run from a cold cache."""
     code = GAIT.format(engine=engine)
     pkg = _copy_slipmj(tmp_path / "warm")
     home = tmp_path / "home"
