@@ -127,11 +127,19 @@ def copy_into(dst: np.ndarray, src: np.ndarray, at: int = 0) -> None:
 
 
 @njit(cache=True, _nrt=False)
+def _flight_height(t: float, t0: float, com0: np.ndarray, g: float) -> float:
+    """Ballistic CoM height at time t from the state com0 at t0: the one expression that the
+    CoM, the foot and the scan's shortcut (_foot_side, which must get _foot's bits) share."""
+    dt = t - t0
+    return com0[1] + com0[3] * dt - 0.5 * g * dt * dt
+
+
+@njit(cache=True, _nrt=False)
 def _flight_com(t: float, t0: float, com0: np.ndarray, g: float, out: np.ndarray) -> None:
     """Ballistic CoM at time t from the state com0 at t0."""
     dt = t - t0
     out[0] = com0[0] + com0[2] * dt
-    out[1] = com0[1] + com0[3] * dt - 0.5 * g * dt * dt
+    out[1] = _flight_height(t, t0, com0, g)
     out[2] = com0[2]
     out[3] = com0[3] - g * dt
 
@@ -142,7 +150,7 @@ def _foot(t: float, t0: float, com0: np.ndarray, seg: np.ndarray, g: float,
     """Front foot (x, y) at time t in flight, its velocity (m, m/s), and the leg's
     (phi, phi')."""
     dt = t - t0
-    y = com0[1] + com0[3] * dt - 0.5 * g * dt * dt
+    y = _flight_height(t, t0, com0, g)
     phi, rate, _ = evaluate_segment(seg, t)
     s, c = math.sin(phi), math.cos(phi)
     return (com0[0] + com0[2] * dt - rest * s, y - rest * c,
@@ -153,12 +161,11 @@ def _foot(t: float, t0: float, com0: np.ndarray, seg: np.ndarray, g: float,
 def _foot_side(t: float, t0: float, com0: np.ndarray, seg: np.ndarray, g: float, rest: float,
                level: float, t_known: float, phi_known: float, rate_known: float) -> int:
     """Where the front foot surely is at time t relative to the ground ``level``, without
-    evaluating its motion: 1 above, -1 on or below, 0 not sure. The CoM's height is the exact
-    one of :func:`_foot` (same arithmetic); the leg's angle is bounded from its last evaluated
+    evaluating its motion: 1 above, -1 on or below, 0 not sure. The CoM's height is
+    :func:`_foot`'s (:func:`_flight_height`); the leg's angle is bounded from its last evaluated
     (phi, phi') at ``t_known`` (:func:`slipmj.swing.segment_angle_bounds`), with a margin far
     above rounding so that a sure answer is the sign :func:`_foot` would give."""
-    dt = t - t0
-    y = com0[1] + com0[3] * dt - 0.5 * g * dt * dt
+    y = _flight_height(t, t0, com0, g)
     lo, hi = segment_angle_bounds(seg, t_known, phi_known, rate_known, t)
     lo, hi = lo - SIDE_MARGIN, hi + SIDE_MARGIN
     if not hi - lo < math.pi:
