@@ -482,7 +482,10 @@ def _gl_renderer_name() -> str:
 
 
 QUALITIES = ("auto", "high", "fast")
-MULTISAMPLES = 4              # offscreen multisampling (anti-aliasing), both qualities
+# Offscreen multisampling (anti-aliasing) by quality. "fast" takes none: on llvmpipe a 4x
+# multisample buffer made a 1280x720 frame 2.6x as slow (140 against 54 ms) for silhouettes
+# a pixel smoother, while the textured floor (filtered, and faded by the fog) looks the same.
+MULTISAMPLES = {"high": 4, "fast": 0}
 FOG_START, FOG_END = 1.5, 5.0  # x the model's extent (2 m): fog from 3 m to 10 m away
 FOG_RGBA = (0.62, 0.72, 0.82, 1.0)
 _SOFTWARE_GL = ("llvmpipe", "softpipe", "swrast", "software")
@@ -502,9 +505,9 @@ class FrameRecorder:
     pendulums) and keeps GL work out of the physics loop; the GL context is made on entry (the
     model given here, or that of the first call), so a missing GL fails before a long run.
 
-    quality: "high" renders shadows, "fast" none (several times faster on a software renderer);
-    "auto" is "fast" on software GL (Mesa llvmpipe), else "high". Both anti-alias (4x
-    multisampling) and fade the far floor into fog, so the checker does not shimmer.
+    quality: "high" renders shadows and anti-aliases (4x multisampling), "fast" does neither
+    (several times faster on a software renderer); "auto" is "fast" on software GL (Mesa
+    llvmpipe), else "high". Both fade the far floor into fog, so the checker does not shimmer.
     duration: film only the first ``duration`` s of simulated time (None: the whole run).
     """
 
@@ -535,6 +538,7 @@ class FrameRecorder:
         self.annotate = annotate
         self.quality = quality
         self.gl_renderer = ""      # the OpenGL renderer string, once known
+        self.multisamples = 0      # the GL context's multisampling, once made
         self.render_seconds = 0.0  # wall time spent rendering and encoding
         self._model = model
         self._force = force
@@ -576,17 +580,25 @@ class FrameRecorder:
         vis = model.vis
         vis.global_.offwidth = max(vis.global_.offwidth, self.width)  # the buffer must fit
         vis.global_.offheight = max(vis.global_.offheight, self.height)
-        vis.quality.offsamples = MULTISAMPLES  # anti-aliasing (fixed when the context is made)
         # fog from FOG_START to FOG_END (in units of the model's extent), sky-coloured
         vis.map.fogstart, vis.map.fogend = FOG_START, FOG_END
         vis.rgba.fog[:] = FOG_RGBA
         try:
+            vis.quality.offsamples = MULTISAMPLES["high" if self.quality == "auto" else
+                                                  self.quality]
             self._renderer, self.gl_backend = mujoco_renderer(model, self.height, self.width,
                                                               self.gl)
             self.gl_renderer = _gl_renderer_name()
             if self.quality == "auto":
                 software = any(w in self.gl_renderer.lower() for w in _SOFTWARE_GL)
                 self.quality = "fast" if software else "high"
+                if software:  # the samples are fixed when a context is made: make it again
+                    self._close_renderer()
+                    vis.quality.offsamples = MULTISAMPLES["fast"]
+                    self._renderer, self.gl_backend = mujoco_renderer(
+                        model, self.height, self.width, self.gl)
+            context = getattr(self._renderer, "_mjr_context", None)  # (mujoco.Renderer's)
+            self.multisamples = int(getattr(context, "offSamples", vis.quality.offsamples))
         except Exception as err:  # GL context creation fails in many ways
             self._close_renderer()
             raise _gl_failure(err) from None

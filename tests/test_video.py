@@ -55,13 +55,14 @@ RENDER = textwrap.dedent('''
         with FrameRecorder(job["path"], model=model, width=job["width"],
                            height=job["height"], fps=job["fps"], slowmo=job["slowmo"],
                            camera="track", overlay=red_ball if job["overlay"] else None,
-                           progress=False) as recorder:
+                           quality=job.get("quality", "auto"), progress=False) as recorder:
             while data.time < job["duration"] - 1e-9:
                 mujoco.mj_step(model, data)
                 recorder(model, data)
             recorder.finish(data.time)
         out.append({"frames": recorder.frames, "end_t": data.time,
-                    "renderer": recorder.gl_renderer, "quality": recorder.quality})
+                    "renderer": recorder.gl_renderer, "quality": recorder.quality,
+                    "multisamples": recorder.multisamples})
     print(json.dumps(out))
 ''')
 
@@ -104,6 +105,10 @@ def rendered(gl_available, tmp_path_factory):
              overlay=False),
         dict(name="overlay", width=160, height=120, fps=30, slowmo=1.0, duration=0.1,
              overlay=True),
+        dict(name="high", width=64, height=48, fps=30, slowmo=1.0, duration=0.1,
+             overlay=False, quality="high"),
+        dict(name="fast", width=64, height=48, fps=30, slowmo=1.0, duration=0.1,
+             overlay=False, quality="fast"),
     ]
     for job in jobs:
         job["path"] = str(folder / f"{job['name']}.mp4")
@@ -129,6 +134,18 @@ def test_mp4_decodes_with_duration_times_fps_frames(rendered, name):
     # not frozen: the tracking camera moves over the checker floor every frame
     diffs = [np.abs(a.astype(int) - b).mean() for a, b in itertools.pairwise(frames)]
     assert min(diffs) > 0.5
+
+
+def test_quality_sets_the_contexts_multisampling(rendered):
+    # "high" anti-aliases, "fast" does not (on a software renderer a 4x multisample buffer
+    # makes every frame ~2.5x as slow); "auto" is "fast" on software GL, in a context made
+    # without samples, "high" with them on a GPU
+    assert rendered["high"][1]["multisamples"] == 4
+    assert rendered["fast"][1]["multisamples"] == 0
+    auto = rendered["real_time"][1]
+    software = any(w in auto["renderer"].lower() for w in ("llvmpipe", "softpipe", "swrast"))
+    assert auto["quality"] == ("fast" if software else "high")
+    assert auto["multisamples"] == (0 if software else 4)
 
 
 def test_overlay_geoms_are_drawn(rendered):

@@ -62,8 +62,8 @@ def add_output_options(p: argparse.ArgumentParser, *, paths: bool = True) -> Non
                      help="OpenGL backend for offscreen rendering (default: $MUJOCO_GL, else "
                           "egl)")
     out.add_argument("--quality", choices=QUALITIES, default="auto",
-                     help="video quality: high (shadows, multisampling), fast, or auto (fast "
-                          "on a software renderer; default)")
+                     help="video quality: high (shadows, multisampling), fast (neither), or auto "
+                          "(fast on a software renderer; default)")
     out.add_argument("--force", action="store_true", help="overwrite existing output files")
 
 
