@@ -444,6 +444,10 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
         work = 0
         # A rule that decides at the apex: the scan stops there once for the new motions.
         apex_due = at_apex and flight_t0 < t_apex < t_ground
+        # A run that ends at this apex (moving backward, or apex_stop) needs no scan past it:
+        # no later landing, trip or work limit changes its outcome (see after the loop).
+        ends_at_apex = flight_t0 <= t_apex and (
+            com0[2] <= 0.0 or (apex_stop > 0 and row + 1 == apex_stop))
         while ta < t_ground and not (landed or tripped):
             work += 1
             if work > work_limit:
@@ -474,6 +478,8 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
                 t_k = ta
                 ca = cell(edges, xa)
                 clear = ya - ground[ca] > 0.0  # a foot put below ground passes through it
+            if ends_at_apex and ta >= t_apex:
+                break
             tb = min(ta + scan, t_ground)
             if (apex_due or not switched) and tb >= t_apex:  # (apex decision, footfalls)
                 tb = t_apex
