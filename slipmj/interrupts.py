@@ -13,7 +13,11 @@ numba converts a result back to Python objects makes the process crash (exit -11
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import multiprocessing
+import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -115,16 +119,39 @@ def run_interruptibly(fn: Callable[[], T], *, timeout: float | None = None,
 
 
 def ignore_sigint() -> None:
-    """Initializer of worker processes: Ctrl-C is the parent's to act on (it stops them)."""
+    """Initializer of worker processes: Ctrl-C is the parent's to act on (it stops them),
+    SIGTERM ends a worker at once; and on Linux a worker dies with its parent, so a parent
+    killed by SIGKILL leaves no worker running on."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # a forked worker inherits the command's SIGTERM handler; terminate() must end it
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if sys.platform.startswith("linux"):
+        # (the signal comes when the thread that started the worker ends: process_pool's
+        # callers submit from the main thread)
+        with contextlib.suppress(Exception):  # prctl(PR_SET_PDEATHSIG, SIGKILL)
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL, 0, 0, 0)
+        parent = multiprocessing.parent_process()
+        if parent is not None and parent.pid != os.getppid():
+            os._exit(1)  # the parent died before the line above: nobody to work for
+
+
+def pool_context() -> multiprocessing.context.BaseContext:
+    """Fork where it is safe (Linux, and this process runs one thread): the workers then start
+    at once with everything already imported and compiled here; else spawn (macOS's system
+    libraries do not survive a fork)."""
+    if sys.platform.startswith("linux") and threading.active_count() == 1:
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("spawn")
 
 
 @contextlib.contextmanager
-def process_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
+def process_pool(workers: int, *, context: multiprocessing.context.BaseContext | None = None
+                 ) -> Iterator[ProcessPoolExecutor]:
     """A ProcessPoolExecutor whose workers ignore SIGINT and are terminated at once when the
     block is left by an exception (Ctrl-C, SIGTERM), instead of being waited for until their
-    jobs end (minutes for MuJoCo jobs)."""
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint)
+    jobs end (minutes for MuJoCo jobs). context: the start method (default Python's)."""
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint,
+                               mp_context=context)
     try:
         yield pool
     except BaseException:

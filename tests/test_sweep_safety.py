@@ -95,12 +95,14 @@ def test_two_sweeps_on_one_folder_and_a_quiet_ctrl_c(tmp_path):
     process group, as a terminal sends it) stops the first with one line; rerunning finishes
     the sweep with every point exactly once."""
     grid = tmp_path / "grid.toml"
-    grid.write_text("speed = {low = 0.5, high = 2.5}\nvy0 = {low = 0.1, high = 1.5}\n"
-                    "attack_deg = {low = 60.0, high = 89.9}\nphi0 = {low = -0.6, high = 0.6}\n"
-                    "lp0 = {low = 0.1, high = 0.25}\n[sample]\ncount = 60000\n")
+    # running gaits (half complete 100 steps, ~1 ms a point): the sweep outlasts the second
+    # command's start on 2 cores (the whole paper box runs at ~60,000 points/s)
+    grid.write_text("speed = {low = 1.0, high = 1.4}\nvy0 = {low = 0.7, high = 0.9}\n"
+                    "attack_deg = {low = 80.0, high = 84.0}\nphi0 = {low = 0.15, high = 0.25}\n"
+                    "lp0 = {low = 0.13, high = 0.17}\n[sample]\ncount = 20000\n")
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "slipmj", "sweep", "--grid", str(grid), "--out", str(out),
-           "--no-progress", "--workers", "2", "--batch", "300"]
+           "--no-progress", "--workers", "2", "--batch", "200"]
     first = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                              start_new_session=True)
     try:
@@ -128,7 +130,7 @@ def test_two_sweeps_on_one_folder_and_a_quiet_ctrl_c(tmp_path):
     from slipmj.sweep import read_sweep
 
     points = read_sweep(out, columns=["point"]).column("point").to_pylist()
-    assert points == list(range(60000))
+    assert points == list(range(20000))
 
 
 @pytest.mark.slow

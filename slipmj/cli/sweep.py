@@ -13,7 +13,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "sweep", help="run a grid of start states and classify every gait (Parquet results)",
         description="Run every point of GRID.toml for K steps on the analytic engine and write "
         "one Parquet row per point to DIR/shards. Parallel on all local cores by default "
-        "(an in-process Dask LocalCluster); --scheduler uses an existing Dask cluster. "
+        "(one worker process per core); --scheduler uses an existing Dask cluster. "
         "Rerunning the same command continues an interrupted sweep; a different grid or "
         "settings in the same DIR is refused.")
     p.add_argument("--grid", required=True, metavar="GRID.toml",

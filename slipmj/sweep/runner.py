@@ -1,18 +1,18 @@
-"""Run a sweep on Dask: a LocalCluster on every local core, or an existing cluster.
+"""Run a sweep on every local core, or on an existing Dask cluster.
 
-The client (this process) owns the directory: it submits one task per unfinished shard, and
-writes each task's rows as a shard the moment it comes back (see :mod:`slipmj.sweep.store`).
-Workers need no shared file system, and a worker that dies mid-task only costs that task, which
-Dask reruns elsewhere. Interrupting the client (Ctrl-C, SIGTERM, SIGKILL) loses at most the
-shards in flight; rerunning the same command continues with the missing ones. Ctrl-C reaches
-only the client (local workers block SIGINT, see :func:`dask_client`), which cancels the tasks
-and stops the cluster, in any phase: the cluster's start runs in a helper thread
-(:func:`slipmj.interrupts.run_interruptibly`), so a signal acts at once then too.
+This process owns the directory: it hands out one task per unfinished shard and writes each
+task's rows as a shard the moment it comes back (see :mod:`slipmj.sweep.store`), so workers
+need no shared file system. Locally the workers are processes forked from this one
+(:mod:`slipmj.sweep.executors`); with ``scheduler`` they are the cluster's. A worker that dies
+mid-task costs only its tasks, which run again. Interrupting the sweep (Ctrl-C, SIGTERM,
+SIGKILL) loses at most the shards in flight, and no worker runs on (local workers block SIGINT
+and die with this process); rerunning the same command continues with the missing ones.
 
 One sweep at a time per directory (:mod:`slipmj.sweep.lock`); everything that can be checked
 (grid, settings, scheduler address, directory) is checked before the lock and the manifest are
 written. Each point's run is bounded by the engine (outcome ``step_limit``), so no point can
-hang a sweep.
+hang a sweep. :func:`dask_client` (a LocalCluster, or a scheduler's client) also serves the
+engine comparison (:mod:`slipmj.comparison`).
 """
 
 from __future__ import annotations
@@ -32,12 +32,12 @@ import numpy as np
 from slipmj.interrupts import run_interruptibly
 from slipmj.params import ParameterError, check_work_size, limits_enabled
 from slipmj.sweep.batch import run_batch
+from slipmj.sweep.executors import DaskWorkers, LocalWorkers
 from slipmj.sweep.grid import Grid, default_batch, shard_bounds
 from slipmj.sweep.lock import LOCK_NAME, SweepLock
 from slipmj.sweep.store import MANIFEST, SweepStore, check_same_sweep, read_existing_manifest
 
 ENGINES = ("analytic", "mujoco")
-IN_FLIGHT_PER_WORKER = 4  # tasks queued per worker: keeps every worker busy, bounds memory
 
 
 @dataclass(frozen=True)
@@ -46,8 +46,8 @@ class SweepReport:
 
     points: grid size; shards: total shards; skipped: shards already finished before this call;
     computed: shards computed now (damaged: those of them whose file was damaged or foreign,
-    with the reason); seconds: wall time of this call's computation; workers: Dask
-    workers used; outcomes, periods: counts over the shards computed now.
+    with the reason); seconds: wall time of this call's computation; workers: worker
+    processes used (local, or the Dask cluster's); outcomes, periods: counts over the shards computed now.
     """
 
     directory: Path
@@ -242,7 +242,7 @@ def run_sweep(grid: Grid, directory: str | Path, *, scheduler: str | None = None
               grid_text: str | None = None, progress: bool = True) -> SweepReport:
     """Sweep ``grid`` into ``directory``, continuing an interrupted sweep of the same grid.
 
-    scheduler: address of an existing Dask scheduler; None starts a LocalCluster of ``workers``
+    scheduler: address of an existing Dask scheduler; None runs on ``workers`` local
         processes (default all cores). batch: points per task (default
         :func:`slipmj.sweep.grid.default_batch`; a resumed sweep keeps the batch it started with).
     engine: "analytic" (default) or "mujoco" (slow; for small sweeps).
@@ -268,27 +268,25 @@ def run_sweep(grid: Grid, directory: str | Path, *, scheduler: str | None = None
             # batch.
             check_same_sweep(old, {**manifest, "batch": batch or old.get("batch")}, directory)
             batch = old["batch"]
-        client = None
-        n_workers = 0
+        pool = LocalWorkers(_local_count(workers)) if scheduler is None else None
+        if pool is None and batch is None:  # the default batch depends on the cluster's size
+            pool = DaskWorkers(stack.enter_context(dask_client(scheduler=scheduler,
+                                                               workers=None)))
         if batch is None:
-            client = stack.enter_context(dask_client(scheduler=scheduler, workers=workers))
-            n_workers = _worker_count(client)
-            batch = default_batch(grid.size, n_workers)
+            batch = default_batch(grid.size, pool.count)
         bounds = shard_bounds(grid.size, batch)
         manifest.update(batch=batch, shards=len(bounds))
         store = SweepStore.create_or_resume(directory, manifest, grid_text=grid_text,
                                             schema=getattr(grid, "schema", None))
         done = store.finished()
         todo = [i for i in range(len(bounds)) if i not in done]
-        if todo and client is None:
-            client = stack.enter_context(dask_client(scheduler=scheduler, workers=workers))
-            n_workers = _worker_count(client)
+        if todo and pool is None:
+            pool = DaskWorkers(stack.enter_context(dask_client(scheduler=scheduler,
+                                                               workers=None)))
         if todo:
-            # Import the engine on every worker now (and compile it where a worker's cache is
-            # stale), so an import error shows before any task and the timing is the sweep's.
-            client.run(warm_engine_cache)
-        report = _compute(client, store, grid, bounds, todo, engine=engine, progress=progress,
-                          workers=max(1, n_workers))
+            pool.warm()
+        report = _compute(pool, store, grid, bounds, todo, engine=engine, progress=progress)
+        n_workers = pool.count if todo else 0
     return SweepReport(directory=directory, points=grid.size, shards=len(bounds),
                        skipped=len(bounds) - len(todo), workers=n_workers, batch=batch,
                        damaged=dict(store.damaged), **report)
@@ -319,15 +317,17 @@ def prepare_sweep_directory(directory: str | Path) -> Path:
     return directory
 
 
-def _worker_count(client) -> int:
-    return max(1, len(client.scheduler_info()["workers"]))
+def _local_count(workers: int | None) -> int:
+    if workers is None:
+        return local_worker_count()  # all cores, however many
+    check_work_size("workers", workers)
+    return workers
 
 
-def _compute(client, store: SweepStore, grid: Grid, bounds: list[tuple[int, int]],
-             todo: list[int], *, engine: str, progress: bool, workers: int) -> dict:
-    """Run the ``todo`` shards, writing each as it comes back; a few tasks per worker are in
-    flight at a time, so a huge grid never sits in the scheduler's memory all at once."""
-    from distributed import as_completed
+def _compute(pool, store: SweepStore, grid: Grid, bounds: list[tuple[int, int]],
+             todo: list[int], *, engine: str, progress: bool) -> dict:
+    """Run the ``todo`` shards on ``pool`` (:mod:`slipmj.sweep.executors`), writing each as it
+    comes back."""
     from tqdm import tqdm
 
     outcomes: Counter[str] = Counter()
@@ -338,43 +338,23 @@ def _compute(client, store: SweepStore, grid: Grid, bounds: list[tuple[int, int]
         points = grid.points()
         model, run = grid.params.to_dict(), grid.settings.to_dict()
         limits = limits_enabled()  # the workers rebuild the settings under the same rule
-        pending = iter(todo)
-        shard_of = {}
 
-        def submit_next():
-            i = next(pending, None)
-            if i is None:
-                return None
+        def kwargs_of(i: int) -> dict:
             a, b = bounds[i]
-            # a grid may name its own task (slipmj.stability.maps); gait grids run run_batch
-            future = client.submit(getattr(grid, "task", run_batch), points[a:b],
-                                   first_point=a, model=model, run=run, engine=engine,
-                                   limits=limits,
-                                   key=f"slipmj-shard-{i}-{store.manifest['fingerprint'][:16]}")
-            shard_of[future] = i
-            return future
+            return {"points": points[a:b], "first_point": a, "model": model, "run": run,
+                    "engine": engine, "limits": limits}
 
-        first = [f for f in (submit_next() for _ in range(IN_FLIGHT_PER_WORKER * workers)) if f]
-        queue = as_completed(first)
-        with tqdm(total=grid.size, initial=grid.size - todo_points, unit="pt",  # whole points
-                  disable=not progress, desc="sweep", smoothing=0.1) as bar:
-            try:
-                for future in queue:
-                    i = shard_of.pop(future)
-                    columns = future.result()
-                    future.release()
-                    # refill to a few tasks per worker now connected (clusters grow: SLURM
-                    # jobs start late)
-                    target = IN_FLIGHT_PER_WORKER * max(1, _worker_count(client))
-                    while len(shard_of) < target and (nxt := submit_next()) is not None:
-                        queue.add(nxt)
-                    store.write_shard(i, columns)
-                    outcomes.update(columns["outcome"].tolist())
-                    periods.update(int(n) for n in columns["n"] if n > 0)
-                    bar.update(len(columns["point"]))
-            except BaseException:
-                client.cancel(list(shard_of))
-                raise
+        # a grid may name its own task (slipmj.stability.maps); gait grids run run_batch
+        task = getattr(grid, "task", run_batch)
+        name = f"slipmj-shard-{store.manifest['fingerprint'][:16]}"
+        with pool.results(task, todo, kwargs_of, name=name) as results, \
+                tqdm(total=grid.size, initial=grid.size - todo_points, unit="pt",  # whole points
+                     disable=not progress, desc="sweep", smoothing=0.1) as bar:
+            for i, columns in results:
+                store.write_shard(i, columns)
+                outcomes.update(columns["outcome"].tolist())
+                periods.update(int(n) for n in columns["n"] if n > 0)
+                bar.update(len(columns["point"]))
     seconds = time.perf_counter() - start
     return {"computed": len(todo), "computed_points": todo_points, "seconds": seconds,
             "outcomes": dict(outcomes), "periods": dict(sorted(periods.items()))}
