@@ -93,7 +93,7 @@ def test_workers_die_with_a_parent_killed_by_sigkill(tmp_path):
     try:
         proc.send_signal(signal.SIGKILL)  # the parent only, not its process group
         proc.wait(timeout=30)
-        gone, alive = psutil.wait_procs(workers, timeout=10)
+        _gone, alive = psutil.wait_procs(workers, timeout=10)
         assert not alive, f"workers outlived their parent: {alive}"
     finally:
         for worker in workers:

@@ -47,7 +47,8 @@ class SweepReport:
     points: grid size; shards: total shards; skipped: shards already finished before this call;
     computed: shards computed now (damaged: those of them whose file was damaged or foreign,
     with the reason); seconds: wall time of this call's computation; workers: worker
-    processes used (local, or the Dask cluster's); outcomes, periods: counts over the shards computed now.
+    processes used (local, or the Dask cluster's); outcomes, periods: counts over the shards
+    computed now.
     """
 
     directory: Path
