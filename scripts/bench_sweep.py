@@ -1,9 +1,11 @@
-"""Sweep throughput: grid points/s and simulated steps/s on 1 and 2 Dask workers.
+"""Sweep throughput: grid points/s and simulated steps/s on 1 and 2 local workers.
 
 Runs the same Sobol sample of the paper's box (grids/paper.toml, first POINTS points) as a
 real ``run_sweep`` into a fresh directory per worker count (interleaved repeats, best kept:
-other processes on the machine slow single runs down), and, as the baseline of the
-same run, the same points in this process without Dask: the ``slipmj.simulate`` loop against
+other processes on the machine slow single runs down): on the local worker processes (the
+default) and, as the baseline of the same run, through a Dask LocalCluster of as many workers
+(``--scheduler``'s path, the cluster started beforehand); and, as the baselines of the same
+run, the same points in this process without Dask: the ``slipmj.simulate`` loop against
 the compiled sweep batch (the ratio the sweep goal is set on), and the engine point by point.
 Reports the speed-up over one worker, the scaling efficiency (speed-up / workers), and the
 projected time of the full grid.
@@ -33,7 +35,7 @@ from slipmj.params import GaitInit
 from slipmj.sweep import load_grid, read_sweep, run_sweep
 from slipmj.sweep.batch import run_batch, summarise_result
 from slipmj.sweep.grid import AXES, Sample
-from slipmj.sweep.runner import local_worker_count, warm_engine_cache
+from slipmj.sweep.runner import dask_client, local_worker_count, warm_engine_cache
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -78,7 +80,7 @@ def _plain_batch(args) -> int:
 
 def plain_processes(grid, count: int, workers: int) -> float:
     """Points/s of ``workers`` plain processes (no Dask) splitting ``count`` points: the
-    machine's own ceiling for the Dask numbers."""
+    machine's own ceiling for the sweep numbers."""
     import multiprocessing
 
     points = grid.points()[:count]
@@ -91,13 +93,22 @@ def plain_processes(grid, count: int, workers: int) -> float:
         return done / (time.perf_counter() - start)
 
 
-def one_sweep(grid, workers: int) -> dict[str, float]:
-    """One real sweep into a fresh directory; CPU time of the worker processes included."""
+def dask_sweep(grid, workers: int) -> dict[str, float]:
+    """The same sweep through a Dask LocalCluster of ``workers`` (started before the clock)."""
+    with dask_client(scheduler=None, workers=workers) as client:
+        client.run(warm_engine_cache)
+        return one_sweep(grid, workers, scheduler=client.scheduler.address)
+
+
+def one_sweep(grid, workers: int, scheduler: str | None = None) -> dict[str, float]:
+    """One real sweep into a fresh directory; CPU time of the local worker processes
+    included (not a Dask cluster's)."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
-        report = run_sweep(grid, Path(tmp) / "sweep", workers=workers, progress=False)
+        report = run_sweep(grid, Path(tmp) / "sweep", workers=None if scheduler else workers,
+                           scheduler=scheduler, progress=False)
         wall = time.perf_counter() - start
         steps = int(np.sum(read_sweep(Path(tmp) / "sweep", columns=["steps"])
                            .column("steps").to_numpy()))
@@ -118,7 +129,9 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=2, help="runs per worker count (best)")
     parser.add_argument("--json", help="also write the results here")
     parser.add_argument("--baseline-only", action="store_true",
-                        help="only the in-process comparison (no Dask sweeps)")
+                        help="only the in-process comparison (no sweeps)")
+    parser.add_argument("--no-dask", action="store_true",
+                        help="leave out the Dask LocalCluster baseline")
     args = parser.parse_args()
 
     grid = load_grid(args.grid)
@@ -145,23 +158,31 @@ def main() -> None:
     counts = [int(w) for w in args.workers.split(",")]
     plain: dict[int, float] = {}
     best: dict[int, dict] = {}
+    dask_best: dict[int, float] = {}
     for repeat in range(args.repeats):  # interleaved, best of each: other load is not ours
         for workers in counts:
             rate = plain_processes(grid, min(4 * args.baseline_points, grid.size), workers)
             plain[workers] = max(plain.get(workers, 0.0), rate)
-            print(f"[{repeat + 1}/{args.repeats}] {workers} plain process(es), no Dask: "
+            print(f"[{repeat + 1}/{args.repeats}] {workers} plain process(es): "
                   f"{rate:.0f} points/s")
             run = one_sweep(grid, workers)
-            print(f"[{repeat + 1}/{args.repeats}] {workers} worker(s): {run['compute_s']:.1f} s "
-                  f"computing ({run['wall_s']:.1f} s with cluster start), "
+            print(f"[{repeat + 1}/{args.repeats}] {workers} local worker(s): "
+                  f"{run['compute_s']:.1f} s computing ({run['wall_s']:.1f} s in all), "
                   f"{run['points_per_s']:.0f} points/s, {run['steps_per_s']:.0f} steps/s; "
                   f"workers got {run['worker_cpu_s'] / run['compute_s']:.2f} CPUs, "
                   f"{1e3 * run['worker_cpu_s'] / grid.size:.3f} CPU-ms/point; load average "
                   f"{run['load_before']:.1f} -> {run['load_after']:.1f}")
             if workers not in best or run["points_per_s"] > best[workers]["points_per_s"]:
                 best[workers] = run
+            if not args.no_dask:
+                dask = dask_sweep(grid, workers)
+                dask_best[workers] = max(dask_best.get(workers, 0.0), dask["points_per_s"])
+                print(f"[{repeat + 1}/{args.repeats}] {workers} Dask worker(s): "
+                      f"{dask['compute_s']:.1f} s computing, {dask['points_per_s']:.0f} "
+                      f"points/s")
     results["runs"] = [best[w] for w in counts]
     results["plain_processes_points_per_s"] = plain
+    results["dask_points_per_s"] = dask_best
     if 1 in plain:
         print("plain processes, no Dask (the machine's own ceiling), best: " + ", ".join(
             f"{w}: {plain[w]:.0f} points/s ({plain[w] / plain[1]:.2f}x)" for w in counts))
@@ -186,8 +207,12 @@ def main() -> None:
     for run in results["runs"]:
         ratio = run["points_per_s"] / plain[run["workers"]]
         run["vs_plain_processes"] = ratio
-        print(f"Dask sweep vs plain processes, {run['workers']} worker(s): {100 * ratio:.0f} % "
+        print(f"sweep vs plain processes, {run['workers']} worker(s): {100 * ratio:.0f} % "
               "of their rate (includes shard writing and task scheduling)")
+        if run["workers"] in dask_best:
+            run["vs_dask"] = run["points_per_s"] / dask_best[run["workers"]]
+            print(f"local workers vs a Dask LocalCluster, {run['workers']} worker(s): "
+                  f"{run['vs_dask']:.2f}x its rate")
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
 
