@@ -467,12 +467,13 @@ def paired_tests(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
 def compare(*, size: Size = Size(), mujoco: bool = True, workers: int | None = 2,
             scheduler: str | None = None, params: ModelParams | None = None,
             log: Callable[[str], None] = print, mapper: Mapper | None = None) -> dict[str, Any]:
-    """Everything COMPARISON.md reports (module doc), as JSON-ready numbers. The runs go to a
-    Dask cluster (``scheduler``, or a local one of ``workers`` processes), or through
-    ``mapper`` (e.g. ``lambda f, xs: list(map(f, xs))``) where one is given."""
+    """Everything COMPARISON.md reports (module doc), as JSON-ready numbers. The runs go to
+    ``workers`` local processes (None: one per core), to the Dask cluster at ``scheduler``, or
+    through ``mapper`` (e.g. ``lambda f, xs: list(map(f, xs))``) where one is given."""
     import contextlib
 
-    from slipmj.sweep.runner import dask_client
+    from slipmj.sweep.executors import LocalWorkers
+    from slipmj.sweep.runner import check_cluster_options, dask_client
 
     params = params or ModelParams()
     settings = RunSettings()
@@ -487,6 +488,9 @@ def compare(*, size: Size = Size(), mujoco: bool = True, workers: int | None = 2
                                      "pendulum_attack_deg": list(PENDULUM_ATTACK)},
                            "interval": "Wilson score, 95 %", "paired_test": "exact McNemar",
                            "matched": [], "cases": [], "survival": [], "pushes": []}
+    if mapper is None and scheduler is None:  # local worker processes, one pool per map
+        check_cluster_options(scheduler=None, workers=workers)
+        mapper = LocalWorkers(workers).map
     cluster = contextlib.nullcontext() if mapper is not None else \
         dask_client(scheduler=scheduler, workers=workers)
     with cluster as client:

@@ -43,6 +43,11 @@ def test_local_workers_return_every_shard_once():
     assert got == {i: i * i for i in range(30)}
 
 
+def test_local_map_keeps_the_items_order():
+    assert LocalWorkers(2).map(_square, range(25)) == [i * i for i in range(25)]
+    assert LocalWorkers(2).map(_square, []) == []
+
+
 def test_workers_that_keep_dying_stop_the_sweep_with_an_error():
     pool = LocalWorkers(2)
     with pytest.raises(ChildProcessError, match=f"died {WORKER_DEATHS + 1} times.*rerun"):

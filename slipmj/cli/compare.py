@@ -45,7 +45,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="the report (default %(default)s)")
     p.add_argument("--no-mujoco", action="store_true", help="analytic engine only")
     p.add_argument("--workers", type=int, default=None,
-                   help="local Dask worker processes (default: all cores)")
+                   help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on this Dask scheduler (tcp://host:port) instead of locally")
     p.add_argument("--note", default=None,

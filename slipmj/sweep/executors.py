@@ -16,12 +16,14 @@ from __future__ import annotations
 
 import collections
 import contextlib
-from collections.abc import Callable, Iterator
+import os
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from slipmj.interrupts import pool_context, process_pool
+from slipmj.params import check_work_size
 
 IN_FLIGHT_PER_WORKER = 4  # tasks queued per worker: keeps every worker busy, bounds memory
 WORKER_DEATHS = 3  # local worker deaths a sweep survives before it stops with an error
@@ -30,16 +32,38 @@ Results = Iterator[tuple[int, Any]]
 KwargsOf = Callable[[int], dict[str, Any]]
 
 
-class LocalWorkers:
-    """``count`` worker processes on this machine."""
+def local_worker_count() -> int:
+    """All cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
 
-    def __init__(self, count: int):
+
+class LocalWorkers:
+    """``count`` worker processes on this machine (default: one per core)."""
+
+    def __init__(self, count: int | None = None):
+        if count is None:
+            count = local_worker_count()  # all cores, however many
+        else:
+            check_work_size("workers", count)
         self.count = count
 
     def warm(self) -> None:
         from slipmj.sweep.runner import warm_engine_cache
 
         warm_engine_cache()  # here, before the fork: every worker inherits the loaded engine
+
+    def map(self, fn: Callable, items: Iterable) -> list:
+        """``[fn(item) for item in items]`` on the workers (``fn`` and the items picklable)."""
+        items = list(items)
+        out: list = [None] * len(items)
+        with self.results(_call, list(range(len(items))),
+                          lambda i: {"fn": fn, "item": items[i]}, name="map") as results:
+            for i, value in results:
+                out[i] = value
+        return out
 
     @contextlib.contextmanager
     def results(self, task: Callable, todo: list[int], kwargs_of: KwargsOf, *, name: str
@@ -54,6 +78,9 @@ class LocalWorkers:
         running: dict[Any, int] = {}  # future: shard
         deaths = 0
         started = False
+        if not pending:
+            yield None  # (results' priming step) and nothing to run
+            return
         while pending or running:
             with process_pool(self.count, context=pool_context()) as pool:
                 try:
@@ -135,6 +162,10 @@ class DaskWorkers:
         except BaseException:
             self.client.cancel(list(running))
             raise
+
+
+def _call(fn: Callable, item: Any) -> Any:
+    return fn(item)
 
 
 def _shard_list(shards: list[int]) -> str:

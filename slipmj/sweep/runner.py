@@ -32,7 +32,7 @@ import numpy as np
 from slipmj.interrupts import run_interruptibly
 from slipmj.params import ParameterError, check_work_size, limits_enabled
 from slipmj.sweep.batch import run_batch
-from slipmj.sweep.executors import DaskWorkers, LocalWorkers
+from slipmj.sweep.executors import DaskWorkers, LocalWorkers, local_worker_count
 from slipmj.sweep.grid import Grid, default_batch, shard_bounds
 from slipmj.sweep.lock import LOCK_NAME, SweepLock
 from slipmj.sweep.store import MANIFEST, SweepStore, check_same_sweep, read_existing_manifest
@@ -88,14 +88,6 @@ def code_digest(engine: str = "analytic") -> str:
             digest.update(f.relative_to(root).as_posix().encode())
             digest.update(f.read_bytes())
     return digest.hexdigest()[:16]
-
-
-def local_worker_count() -> int:
-    """All cores this process may use."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        return os.cpu_count() or 1
 
 
 def warm_engine_cache() -> None:
@@ -269,7 +261,7 @@ def run_sweep(grid: Grid, directory: str | Path, *, scheduler: str | None = None
             # batch.
             check_same_sweep(old, {**manifest, "batch": batch or old.get("batch")}, directory)
             batch = old["batch"]
-        pool = LocalWorkers(_local_count(workers)) if scheduler is None else None
+        pool = LocalWorkers(workers) if scheduler is None else None
         if pool is None and batch is None:  # the default batch depends on the cluster's size
             pool = DaskWorkers(stack.enter_context(dask_client(scheduler=scheduler,
                                                                workers=None)))
@@ -316,13 +308,6 @@ def prepare_sweep_directory(directory: str | Path) -> Path:
     if not os.access(directory, os.W_OK | os.X_OK):
         raise ParameterError(f"the sweep directory {str(directory)!r} is not writable")
     return directory
-
-
-def _local_count(workers: int | None) -> int:
-    if workers is None:
-        return local_worker_count()  # all cores, however many
-    check_work_size("workers", workers)
-    return workers
 
 
 def _compute(pool, store: SweepStore, grid: Grid, bounds: list[tuple[int, int]],
