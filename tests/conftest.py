@@ -31,6 +31,15 @@ def reference_run(reference_init):
     return simulate(reference_init, sample_dt=1e-3)
 
 
+# 3,600 running gaits (~1 ms a point): sweeps long enough to kill or interrupt mid-way
+KILL_GRID = """\
+speed = {start = 1.0, stop = 1.4, num = 15}
+vy0 = {start = 0.7, stop = 0.9, num = 10}
+attack_deg = {start = 80.0, stop = 84.0, num = 4}
+phi0 = [0.15, 0.2, 0.25]
+lp0 = {start = 0.13, stop = 0.17, num = 2}
+"""
+
 # One small `slipmj demo` (3 steps, 160x120 video, the first second filmed) serves every test
 # of its files: test_demo.py (contents) and test_file_readers.py (readers slipmj did not write).
 DEMO_FPS = 30

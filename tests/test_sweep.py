@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import KILL_GRID
 
 from slipmj import GaitInit, ModelParams, RunSettings, simulate
 from slipmj.cli import main
@@ -24,13 +25,6 @@ from slipmj.sweep.batch import run_batch
 SMALL = {"speed": [1.1, 1.2, 1.3], "vy0": [0.7, 0.8], "attack_deg": [80.0, 82.0],
          "phi0": [0.2], "lp0": [0.13, 0.15]}
 # Around the reference gait: a few thousand points, many of them completed 100-step runs.
-KILL_GRID = """\
-speed = {start = 1.0, stop = 1.4, num = 15}
-vy0 = {start = 0.7, stop = 0.9, num = 10}
-attack_deg = {start = 80.0, stop = 84.0, num = 4}
-phi0 = [0.15, 0.2, 0.25]
-lp0 = {start = 0.13, stop = 0.17, num = 2}
-"""
 
 
 def rows_by_point(table) -> dict[int, dict]:

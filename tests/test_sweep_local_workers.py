@@ -14,18 +14,10 @@ import tomllib
 import numpy as np
 import psutil  # (a dependency of distributed)
 import pytest
+from conftest import KILL_GRID as GRID
 
 from slipmj.sweep import parse_grid, read_sweep
 from slipmj.sweep.executors import WORKER_DEATHS, LocalWorkers
-
-# running gaits, ~1 ms a point: long enough to kill something mid-way
-GRID = """\
-speed = {start = 1.0, stop = 1.4, num = 15}
-vy0 = {start = 0.7, stop = 0.9, num = 10}
-attack_deg = {start = 80.0, stop = 84.0, num = 4}
-phi0 = [0.15, 0.2, 0.25]
-lp0 = {start = 0.13, stop = 0.17, num = 2}
-"""
 
 
 def _square(x: int) -> int:
