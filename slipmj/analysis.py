@@ -216,13 +216,17 @@ def root_bracket(v0: float, v1: float) -> tuple[float, float]:
 
 def make_result(*, engine: str, params: ModelParams, init: GaitInit, settings: RunSettings,
                 outcome: str, steps: tuple[StepRecord, ...], end_t: float, energy_drift: float,
-                trajectory: Trajectory | None = None, **extra) -> SimResult:
+                trajectory: Trajectory | None = None, columns: tuple | None = None,
+                **extra) -> SimResult:
     """Assemble an engine's run into a SimResult, classifying it the same way for every engine.
 
+    ``columns``: the steps' (apex_vx, apex_y, lp) as float arrays (NaN for None) where the
+    engine has them already, instead of reading them back out of the StepRecords.
     ``extra``: the SimResult fields beyond these (strategy, terrain, message, touchdown_states).
     """
     completed = outcome == "completed"
-    apex_vx, apex_y, lp = (step_column(steps, c) for c in ("apex_vx", "apex_y", "lp"))
+    apex_vx, apex_y, lp = columns if columns is not None else \
+        (step_column(steps, c) for c in ("apex_vx", "apex_y", "lp"))
     return SimResult(
         engine=engine, params=params, init=init, settings=settings, outcome=outcome,
         end_t=float(end_t), steps=steps,

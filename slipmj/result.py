@@ -193,15 +193,16 @@ def step_records_from_array(rec: np.ndarray, columns: dict[str, int]) -> tuple[S
     cells[:, 2:] = np.where(np.isnan(table), None, table)
     defaults = {f.name: f.default for f in dataclasses.fields(StepRecord)  # fields the engine
                 if f.name not in keys}                                  # has no column for
-    # The attributes set directly, as the frozen __init__ would set them field by field at
-    # several times the cost (a 100-step run's records: ~0.2 ms instead of ~0.5 ms).
-    new, set_dict = object.__new__, object.__setattr__
+    # The attributes set directly in the instance's own dict, as the frozen __init__ would set
+    # them field by field at several times the cost (a 100-step run's records: ~0.09 ms
+    # instead of ~0.5 ms; a dict built and then assigned as __dict__, ~0.12 ms).
+    new = object.__new__
     records = []
-    for row in cells.tolist():
+    for row in cells.tolist():  # (each row has a cell for every key)
         record = new(StepRecord)
-        values = dict(zip(keys, row, strict=True))
+        attributes = record.__dict__
+        attributes.update(zip(keys, row, strict=True))
         if defaults:
-            values.update(defaults)
-        set_dict(record, "__dict__", values)
+            attributes.update(defaults)
         records.append(record)
     return tuple(records)

@@ -258,9 +258,13 @@ def run(init: Any, params: ModelParams | None = None, settings: RunSettings | No
     settings = settings or RunSettings()
     prep = Prepared(init, strategy, params, terrain, sample_dt or 0.0)
     code, rec, end, _segs, drift, samples, prep = _run_chunks(prep, settings, sample_dt or 0.0)
+    steps = step_records_from_array(rec, RECORD_COLUMNS)
+    n = len(steps)  # the record rows those steps came from: their columns as arrays, as is
+    columns = tuple(rec[:n, c].copy() for c in (_engine.REC_APEX_VX, _engine.REC_APEX_Y,
+                                                 _engine.REC_LP))
     return make_result(
         engine="analytic", params=params, init=init, settings=settings,
-        outcome=outcomes.name(code), steps=step_records_from_array(rec, RECORD_COLUMNS),
+        outcome=outcomes.name(code), steps=steps, columns=columns,
         end_t=float(end[ST_T]), energy_drift=float(drift),
         trajectory=trajectory_from_samples(samples, params) if sample_dt else None,
         strategy=prep.strategy, terrain=prep.terrain)
