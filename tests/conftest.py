@@ -6,6 +6,8 @@ import os
 import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -39,6 +41,18 @@ attack_deg = {start = 80.0, stop = 84.0, num = 4}
 phi0 = [0.15, 0.2, 0.25]
 lp0 = {start = 0.13, stop = 0.17, num = 2}
 """
+
+def wait_for_shards(proc: subprocess.Popen, out: Path, count: int, *,
+                    timeout: float = 120.0, poll: float = 0.02) -> None:
+    """Wait until the sweep ``proc`` writing into ``out`` has written ``count`` shards, or it
+    ended, or ``timeout`` s passed (the caller asserts which)."""
+    shards = Path(out) / "shards"
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        if shards.is_dir() and len(list(shards.glob("*.parquet"))) >= count:
+            return
+        time.sleep(poll)
+
 
 # One small `slipmj demo` (3 steps, 160x120 video, the first second filmed) serves every test
 # of its files: test_demo.py (contents) and test_file_readers.py (readers slipmj did not write).

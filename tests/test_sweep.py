@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import KILL_GRID
+from conftest import KILL_GRID, wait_for_shards
 
 from slipmj import GaitInit, ModelParams, RunSettings, simulate
 from slipmj.cli import main
@@ -128,12 +128,8 @@ def test_sweep_killed_mid_way_resumes_without_loss_or_repeats(tmp_path):
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     shards = out / "shards"
-    deadline = time.monotonic() + 120
     try:
-        while time.monotonic() < deadline and proc.poll() is None:
-            if shards.is_dir() and len(list(shards.glob("*.parquet"))) >= 3:
-                break
-            time.sleep(0.02)
+        wait_for_shards(proc, out, 3)
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)
@@ -228,11 +224,7 @@ def test_a_worker_killed_mid_sweep_costs_nothing(tmp_path, loopback_cluster):
          "sweep", "--grid", str(grid_file), "--out", str(out), "--scheduler", loopback_cluster,
          "--batch", "40", "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         text=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if (out / "shards").is_dir() and len(list((out / "shards").glob("*.parquet"))) >= 2:
-            break
-        time.sleep(0.02)
+    wait_for_shards(proc, out, 2)
     assert proc.poll() is None, "the sweep ended before a worker could be killed"
     os.kill(next(iter(pids.values())), signal.SIGKILL)  # one worker dies with its task
     _stdout, stderr = proc.communicate(timeout=300)
@@ -251,11 +243,7 @@ def test_ctrl_c_stops_cleanly_and_the_rerun_completes(tmp_path):
            "40", "--no-progress"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if (out / "shards").is_dir() and len(list((out / "shards").glob("*.parquet"))) >= 2:
-            break
-        time.sleep(0.02)
+    wait_for_shards(proc, out, 2)
     assert proc.poll() is None, "the sweep ended before it could be interrupted"
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C sends to the terminal's process group
     _stdout, stderr = proc.communicate(timeout=120)

@@ -8,13 +8,13 @@ import os
 import signal
 import subprocess
 import sys
-import time
 import tomllib
 
 import numpy as np
 import psutil  # (a dependency of distributed)
 import pytest
 from conftest import KILL_GRID as GRID
+from conftest import wait_for_shards
 
 from slipmj.sweep import parse_grid, read_sweep
 from slipmj.sweep.executors import WORKER_DEATHS, LocalWorkers
@@ -55,11 +55,7 @@ def _start(tmp_path):
         [sys.executable, "-m", "slipmj", "sweep", "--grid", str(grid_file), "--out", str(out),
          "--workers", "2", "--batch", "40", "--no-progress"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if (out / "shards").is_dir() and len(list((out / "shards").glob("*.parquet"))) >= 2:
-            break
-        time.sleep(0.02)
+    wait_for_shards(proc, out, 2)
     assert proc.poll() is None, "the sweep ended before it could be disturbed"
     workers = psutil.Process(proc.pid).children()
     assert len(workers) == 2, workers

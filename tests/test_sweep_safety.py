@@ -9,9 +9,9 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 
 import pytest
+from conftest import wait_for_shards
 
 from slipmj.cli import main
 from slipmj.sweep.lock import LOCK_NAME, SweepLock, SweepLockedError
@@ -106,11 +106,7 @@ def test_two_sweeps_on_one_folder_and_a_quiet_ctrl_c(tmp_path):
     first = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                              start_new_session=True)
     try:
-        deadline = time.monotonic() + 180
-        shards = out / "shards"
-        while time.monotonic() < deadline and first.poll() is None and not (
-                shards.is_dir() and any(shards.glob("*.parquet"))):
-            time.sleep(0.2)
+        wait_for_shards(first, out, 1, timeout=180, poll=0.2)
         assert first.poll() is None, first.communicate()
         second = subprocess.run(cmd, capture_output=True, timeout=180)
         assert second.returncode == 2
