@@ -259,15 +259,22 @@ def run(init: Any, params: ModelParams | None = None, settings: RunSettings | No
     prep = Prepared(init, strategy, params, terrain, sample_dt or 0.0)
     code, rec, end, _segs, drift, samples, prep = _run_chunks(prep, settings, sample_dt or 0.0)
     steps = step_records_from_array(rec, RECORD_COLUMNS)
-    n = len(steps)  # the record rows those steps came from: their columns as arrays, as is
-    columns = tuple(rec[:n, c].copy() for c in (_engine.REC_APEX_VX, _engine.REC_APEX_Y,
-                                                 _engine.REC_LP))
     return make_result(
         engine="analytic", params=params, init=init, settings=settings,
-        outcome=outcomes.name(code), steps=steps, columns=columns,
+        outcome=outcomes.name(code), steps=steps,
+        columns=classification_columns(rec, len(steps)),  # (the rows the steps came from)
         end_t=float(end[ST_T]), energy_drift=float(drift),
         trajectory=trajectory_from_samples(samples, params) if sample_dt else None,
         strategy=prep.strategy, terrain=prep.terrain)
+
+
+def classification_columns(rec: np.ndarray, rows: int
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The (apex_vx, apex_y, lp) columns of a record array's first ``rows`` rows (steps 1 to
+    ``rows``, NaN where an event did not happen): what the Fig. 2 classification,
+    :func:`slipmj.analysis.periodicity`, reads."""
+    return rec[:rows, _engine.REC_APEX_VX], rec[:rows, _engine.REC_APEX_Y], \
+        rec[:rows, _engine.REC_LP]
 
 
 BATCH_BUDGET = CHUNK_STEPS  # steps per compiled batch call: the same Ctrl-C latency as a run

@@ -45,9 +45,8 @@ def summarise_raw(code: int, rec: np.ndarray, drift: float, *, params: ModelPara
     """
     k = rec.shape[0] - 1
     touchdowns = int(np.count_nonzero(~np.isnan(rec[:, _engine.REC_TD_T])))
-    per = periodicity(rec[:k, _engine.REC_APEX_VX], rec[:k, _engine.REC_APEX_Y],
-                      rec[:k, _engine.REC_LP], completed=code == outcomes.COMPLETED,
-                      params=params, settings=settings)
+    per = periodicity(*analytic.classification_columns(rec, k),
+                      completed=code == outcomes.COMPLETED, params=params, settings=settings)
     return {"outcome": outcomes.name(code), "steps": touchdowns - 1, "n": per.n,
             "kind": per.kind, **_periodicity_values(per), "energy_drift": float(drift)}
 
