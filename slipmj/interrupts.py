@@ -118,7 +118,7 @@ def run_interruptibly(fn: Callable[[], T], *, timeout: float | None = None,
     return outcome.value  # type: ignore[return-value]
 
 
-def ignore_sigint() -> None:
+def init_worker() -> None:
     """Initializer of worker processes: Ctrl-C is the parent's to act on (it stops them),
     SIGTERM ends a worker at once; and on Linux a worker dies with its parent, so a parent
     killed by SIGKILL leaves no worker running on."""
@@ -150,7 +150,7 @@ def process_pool(workers: int, *, context: multiprocessing.context.BaseContext |
     """A ProcessPoolExecutor whose workers ignore SIGINT and are terminated at once when the
     block is left by an exception (Ctrl-C, SIGTERM), instead of being waited for until their
     jobs end (minutes for MuJoCo jobs). context: the start method (default Python's)."""
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint,
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=init_worker,
                                mp_context=context)
     try:
         yield pool
