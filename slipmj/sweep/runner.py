@@ -11,8 +11,9 @@ and die with this process); rerunning the same command continues with the missin
 One sweep at a time per directory (:mod:`slipmj.sweep.lock`); everything that can be checked
 (grid, settings, scheduler address, directory) is checked before the lock and the manifest are
 written. Each point's run is bounded by the engine (outcome ``step_limit``), so no point can
-hang a sweep. :func:`dask_client` (a LocalCluster, or a scheduler's client) also serves the
-engine comparison (:mod:`slipmj.comparison`).
+hang a sweep. :func:`dask_client` (a scheduler's client, or a LocalCluster) also serves
+``slipmj compare --scheduler`` (:mod:`slipmj.comparison`) and the Dask baseline of
+``scripts/bench_sweep.py``.
 """
 
 from __future__ import annotations
@@ -261,11 +262,13 @@ def run_sweep(grid: Grid, directory: str | Path, *, scheduler: str | None = None
             # batch.
             check_same_sweep(old, {**manifest, "batch": batch or old.get("batch")}, directory)
             batch = old["batch"]
-        pool = LocalWorkers(workers) if scheduler is None else None
-        if pool is None and batch is None:  # the default batch depends on the cluster's size
-            pool = DaskWorkers(stack.enter_context(dask_client(scheduler=scheduler,
+        def connect() -> DaskWorkers:  # (only once it is needed: a finished sweep needs none)
+            return DaskWorkers(stack.enter_context(dask_client(scheduler=scheduler,
                                                                workers=None)))
-        if batch is None:
+
+        pool = LocalWorkers(workers) if scheduler is None else None
+        if batch is None:  # the default batch depends on the cluster's size
+            pool = pool or connect()
             batch = default_batch(grid.size, pool.count)
         bounds = shard_bounds(grid.size, batch)
         manifest.update(batch=batch, shards=len(bounds))
@@ -273,10 +276,8 @@ def run_sweep(grid: Grid, directory: str | Path, *, scheduler: str | None = None
                                             schema=getattr(grid, "schema", None))
         done = store.finished()
         todo = [i for i in range(len(bounds)) if i not in done]
-        if todo and pool is None:
-            pool = DaskWorkers(stack.enter_context(dask_client(scheduler=scheduler,
-                                                               workers=None)))
         if todo:
+            pool = pool or connect()
             pool.warm()
         report = _compute(pool, store, grid, bounds, todo, engine=engine, progress=progress)
         n_workers = pool.count if todo else 0
