@@ -1,31 +1,163 @@
-"""Ctrl-C and SIGTERM stop `slipmj simulate`: exit 130/143, one line, the log kept."""
+"""Ctrl-C and SIGTERM stop `slipmj simulate`: exit 130/143, one line, the log kept; and the
+signal is never acted on where an exception would corrupt state, nor lost."""
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
 
-from slipmj.interrupts import Terminated, exit_code, raise_terminated
+from slipmj.interrupts import Terminated, exit_code, signals_held, stop_signals_handled
 
 GAIT = ["--speed", "1.2", "--vy0", "0.8", "--attack", "82", "--phi0", "0.2", "--lp0", "0.15"]
 
 
 def test_sigterm_becomes_terminated_with_exit_code_143():
-    previous = signal.signal(signal.SIGTERM, raise_terminated)
-    try:
-        with pytest.raises(Terminated) as err:
+    previous = signal.getsignal(signal.SIGTERM)
+    with stop_signals_handled(), pytest.raises(Terminated) as err:
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(1.0)  # the handler runs here
+    assert exit_code(err.value) == 143
+    assert isinstance(err.value, KeyboardInterrupt)  # every Ctrl-C cleanup applies
+    assert signal.getsignal(signal.SIGTERM) is previous
+    assert exit_code(KeyboardInterrupt()) == 130
+
+
+def _wait_for_handler() -> None:
+    for _ in range(100):  # Python bytecode: the handler runs between two of these
+        time.sleep(0.01)
+
+
+def test_a_signal_in_a_hold_is_raised_when_the_hold_ends():
+    reached = False
+    with stop_signals_handled(), pytest.raises(Terminated):
+        with signals_held():
             os.kill(os.getpid(), signal.SIGTERM)
-            time.sleep(1.0)  # the handler runs here
-        assert exit_code(err.value) == 143
-        assert isinstance(err.value, KeyboardInterrupt)  # every Ctrl-C cleanup applies
+            _wait_for_handler()
+            reached = True
+    assert reached
+
+
+def test_a_hold_without_the_command_lines_handler_blocks_ctrl_c():
+    # slipmj as a library: Python's own handler raises KeyboardInterrupt when the hold ends
+    # (a signal to this thread: one the kernel gives another thread only the CLI's holds)
+    reached = False
+    with pytest.raises(KeyboardInterrupt):
+        with signals_held():
+            signal.raise_signal(signal.SIGINT)
+            _wait_for_handler()
+            reached = True
+    assert reached
+
+
+def test_a_signal_that_another_thread_takes_is_still_held():
+    # The kernel gives a process's signal to any thread not blocking it (a BLAS thread, say);
+    # the hold's mask is the main thread's only, so the handler itself must hold it back.
+    ready, go = threading.Event(), threading.Event()
+    thread = threading.Thread(target=lambda: (ready.set(), go.wait(10)))
+    thread.start()
+    ready.wait(10)
+    reached = False
+    try:
+        with stop_signals_handled(), pytest.raises(KeyboardInterrupt):
+            with signals_held():
+                signal.pthread_kill(thread.ident, signal.SIGINT)
+                _wait_for_handler()
+                reached = True
+    finally:
+        go.set()
+        thread.join()
+    assert reached
+
+
+def test_a_signal_during_compilation_acts_at_once_even_in_a_hold():
+    from numba.core.compiler_lock import global_compiler_lock
+
+    reached = False
+    with stop_signals_handled(), pytest.raises(Terminated):
+        with signals_held(), global_compiler_lock:  # numba compiling a compiled call's code
+            os.kill(os.getpid(), signal.SIGTERM)
+            _wait_for_handler()
+            reached = True
+    assert not reached and not global_compiler_lock.is_locked()
+    # and the hold is whole again after the compilation
+    with stop_signals_handled(), pytest.raises(Terminated):
+        with signals_held():
+            with global_compiler_lock:
+                pass
+            os.kill(os.getpid(), signal.SIGTERM)
+            _wait_for_handler()
+            reached = True
+    assert reached
+
+
+def test_a_stop_dropped_by_a_c_callback_is_raised_again():
+    def callback() -> None:
+        raise Terminated(signal.SIGTERM)  # as a handler run inside the callback would
+
+    from_c = ctypes.CFUNCTYPE(None)(callback)
+    with stop_signals_handled(), pytest.raises(Terminated):
+        from_c()  # ctypes prints and drops an exception raised in its callback
+        _wait_for_handler()
+
+
+def test_a_dropped_stop_raised_by_another_path_is_not_raised_twice():
+    from slipmj.interrupts import stop_error, stop_received
+
+    def callback() -> None:
+        raise Terminated(signal.SIGTERM)
+
+    from_c = ctypes.CFUNCTYPE(None)(callback)
+    with stop_signals_handled():
+        with pytest.raises(Terminated):
+            from_c()
+            raise stop_error(stop_received() or signal.SIGTERM)  # (the command line's path)
+        _wait_for_handler()  # the pending raise-again must not come now
+
+
+def test_a_command_whose_stop_was_dropped_ends_interrupted(monkeypatch, capsys):
+    from slipmj import cli
+
+    def callback() -> None:
+        raise Terminated(signal.SIGTERM)
+
+    from_c = ctypes.CFUNCTYPE(None)(callback)
+    monkeypatch.setattr(cli, "check_work_options", lambda _args: from_c())
+    assert cli.main(["simulate", *GAIT, "--steps", "2"]) == 143
+    assert capsys.readouterr().err.strip() == "slipmj simulate: interrupted"
+
+
+def test_a_library_error_after_a_signal_is_reported_as_the_interrupt(monkeypatch, capsys):
+    from slipmj import cli
+
+    def stopped_half_way(_args) -> None:
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            _wait_for_handler()
+        except Terminated:  # a library that swallowed it, then fails in its own way
+            pass
+        raise ImportError("initialization failed")
+
+    monkeypatch.setattr(cli, "check_work_options", stopped_half_way)
+    assert cli.main(["simulate", *GAIT, "--steps", "2"]) == 143
+    assert capsys.readouterr().err.strip() == "slipmj simulate: interrupted"
+
+
+def test_a_signal_the_process_ignores_stays_ignored():
+    previous = signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    try:
+        with stop_signals_handled():
+            assert signal.getsignal(signal.SIGTERM) is signal.SIG_IGN
+            os.kill(os.getpid(), signal.SIGTERM)
+            _wait_for_handler()
     finally:
         signal.signal(signal.SIGTERM, previous)
-    assert exit_code(KeyboardInterrupt()) == 130
 
 
 def _start(tmp_path, *extra):

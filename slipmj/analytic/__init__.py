@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import signal
-import threading
 from dataclasses import dataclass
 from typing import Any
 
@@ -43,6 +41,7 @@ from slipmj.analytic.engine import (
     ST_Y,
 )
 from slipmj.control import takeoff_map
+from slipmj.interrupts import signals_held
 from slipmj.mechanics import attack_to_leg_angle, energy, start_state
 from slipmj.params import (
     STEP_BYTES,
@@ -181,30 +180,11 @@ class Prepared:
         # budget, whatever limits are in force
         check_memory(f"the per-step records of {steps} steps", (steps + 1) * STEP_BYTES,
                      "fewer steps")
-        with _signals_held():
+        with signals_held():
             return self.compiled.run_hybrid(
                 p.mass, p.gravity, p.stiffness, p.rest_length, self.code, self.sp, self.edges,
                 self.levels, self.state, self.segs, steps, apex_stop, settings.stance_timeout,
                 settings.rtol, settings.atol, float(sample_dt), WORK_LIMIT)
-
-
-_HELD = {signal.SIGINT, signal.SIGTERM}
-
-
-class _signals_held:
-    """Hold SIGINT and SIGTERM back while compiled code runs (main thread only), and deliver
-    them when it returns: a KeyboardInterrupt raised inside the compiled call makes numba
-    return a result with an exception set (a SystemError, or a crash). Each call is short
-    (CHUNK_STEPS), so a signal waits milliseconds."""
-
-    def __enter__(self) -> None:
-        self.old = None
-        if threading.current_thread() is threading.main_thread():
-            self.old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
-
-    def __exit__(self, *exc: object) -> None:
-        if self.old is not None:
-            signal.pthread_sigmask(signal.SIG_SETMASK, self.old)
 
 
 def run_raw(init: Any, params: ModelParams, settings: RunSettings, *, sample_dt: float = 0.0,
@@ -348,7 +328,7 @@ def run_batch(starts: Any, strategy: Strategy | None = None, params: ModelParams
     rows, recs = [], []
     i = 0
     while i < n:
-        with _signals_held():
+        with signals_held():
             i, kept_rows, kept = _batch.run_range(
                 gaits, states, segs, sps, lps, strategy.code, p.mass, p.gravity, p.stiffness,
                 p.rest_length, edges, levels, terrain.height(0.0), settings.steps, apex_stop,

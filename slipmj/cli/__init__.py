@@ -12,11 +12,16 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
-import signal
 import sys
-import threading
 
-from slipmj.interrupts import exit_code, raise_terminated
+from slipmj.interrupts import (
+    exit_code,
+    quiet_after_stop,
+    stop_dropped,
+    stop_error,
+    stop_received,
+    stop_signals_handled,
+)
 from slipmj.params import ParameterError, no_limits
 
 # Subcommand modules under slipmj.cli; each defines add_parser(subparsers) and run(args) -> int.
@@ -83,18 +88,34 @@ def load_rules(argv: list[str]) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     # SIGTERM (kill, a batch system's time limit) stops a run the way Ctrl-C does.
-    previous = signal.signal(signal.SIGTERM, raise_terminated) \
-        if threading.current_thread() is threading.main_thread() else None
+    with stop_signals_handled():
+        code = _main(argv)
+    quiet_after_stop()
+    return code
+
+
+def _main(argv: list[str] | None) -> int:
     command = "slipmj"
     try:
-        load_rules(sys.argv[1:] if argv is None else argv)
-        parser = build_parser()
-        args = parser.parse_args(argv)
-        command = f"slipmj {args.command}"
-        limits = no_limits() if getattr(args, "no_limits", False) else contextlib.nullcontext()
-        with limits:
-            check_work_options(args)
-            return int(args._run(args) or 0)
+        try:
+            load_rules(sys.argv[1:] if argv is None else argv)
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            command = f"slipmj {args.command}"
+            limits = no_limits() if getattr(args, "no_limits", False) \
+                else contextlib.nullcontext()
+            with limits:
+                check_work_options(args)
+                code = int(args._run(args) or 0)
+            if stop_dropped() is not None:  # came at the very end, and Python dropped it
+                raise stop_error(stop_dropped())
+            return code
+        except Exception as err:
+            # a library that an interrupt stopped half-way (an import, a compiler) can fail
+            # in its own way afterwards: the run was interrupted all the same
+            if stop_received() is not None:
+                raise stop_error(stop_received()) from err
+            raise
     except (ParameterError, UsageError) as err:
         print(f"{command}: error: {err}", file=sys.stderr)
         return 2
@@ -114,9 +135,6 @@ def main(argv: list[str] | None = None) -> int:
         where = f": {err.filename!r}" if err.filename else ""
         print(f"{command}: error: {err.strerror or err}{where}", file=sys.stderr)
         return 1
-    finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":
