@@ -17,9 +17,14 @@ from __future__ import annotations
 import multiprocessing
 import signal
 
+from slipmj.interrupts import signals_held
+
 
 def _compile_analytic() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # started with both blocked (a Ctrl-C during its start-up is not its own to print);
+    # SIGTERM is how this process is stopped
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
     from slipmj.api import simulate
     from slipmj.params import GaitInit, RunSettings
 
@@ -36,7 +41,8 @@ class BackgroundCompile:
             target=_compile_analytic, name="slipmj-compile", daemon=True)
 
     def __enter__(self) -> BackgroundCompile:
-        self._process.start()
+        with signals_held():
+            self._process.start()
         return self
 
     def wait(self, timeout: float | None = 600.0) -> bool:

@@ -23,7 +23,13 @@ site and touch sensor ``foot_i``, position actuator ``hip_i`` (actuator group i)
 is ``floor``; a fixed camera ``side``.
 """
 
-import mujoco as _mujoco
+from slipmj.interrupts import signals_held
+
+# Ctrl-C waits for MuJoCo's import (a quarter of a second): an interrupt inside its extension's
+# initialisation surfaces as an ImportError, and the probe subprocess of its windowing library
+# inherits the blocked signals instead of printing a traceback of its own on the terminal
+with signals_held():
+    import mujoco as _mujoco
 
 from slipmj.mujoco_engine.model import build_model, model_spec, model_xml
 from slipmj.mujoco_engine.runner import (

@@ -22,7 +22,7 @@ from concurrent.futures import FIRST_COMPLETED, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
-from slipmj.interrupts import pool_context, process_pool
+from slipmj.interrupts import pool_context, process_pool, signals_held
 from slipmj.params import check_work_size
 
 IN_FLIGHT_PER_WORKER = 4  # tasks queued per worker: keeps every worker busy, bounds memory
@@ -85,10 +85,15 @@ class LocalWorkers:
             with process_pool(self.count, context=pool_context()) as pool:
                 try:
                     while pending or running:
-                        while pending and len(running) < IN_FLIGHT_PER_WORKER * self.count:
-                            # (popped once submitted: submit raises on a pool already broken)
-                            running[pool.submit(task, **kwargs_of(pending[0]))] = pending[0]
-                            pending.popleft()
+                        # (held: a worker started meanwhile begins with the stop signals
+                        # blocked, until its initializer ignores Ctrl-C; none prints a
+                        # KeyboardInterrupt of its own)
+                        with signals_held():
+                            while pending and len(running) < IN_FLIGHT_PER_WORKER * self.count:
+                                # (popped once submitted: submit raises on a broken pool)
+                                running[pool.submit(task, **kwargs_of(pending[0]))] = \
+                                    pending[0]
+                                pending.popleft()
                         if not started:
                             started = True
                             yield None
