@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import types
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from numba import njit
@@ -23,31 +23,43 @@ from numba.core.registry import CPUDispatcher
 from slipmj import compiled_cache, swing
 from slipmj.strategies import dispatch
 
+# MuJoCo's compiled loop (slipmj.mujoco_engine.stepping), resolved on first use: importing
+# MuJoCo costs a quarter of a second (and a probe subprocess of its windowing library) that an
+# analytic run or a sweep need not pay.
+_MUJOCO_ROOTS = ("advance", "physics_step", "predict_flight", "servo_ctrl")
+
 
 @dataclass(frozen=True)
 class Compiled:
-    """The compiled entry points of both engines for one set of rules."""
+    """The compiled entry points of both engines for one set of rules. MuJoCo's (``advance``,
+    ``physics_step``, ``predict_flight``, ``servo_ctrl``) are attributes too, made when first
+    read."""
 
     run_hybrid: Any        # analytic engine: slipmj.analytic.engine.run_hybrid
     end_legs: Any
-    advance: Any           # MuJoCo's compiled loop: slipmj.mujoco_engine.stepping
-    physics_step: Any
-    predict_flight: Any
-    servo_ctrl: Any
     evaluate_segment: Any  # slipmj.swing.evaluate_segment
     start_segment: Any     # (code, sp, mp, hs, leg, is_front) -> seg
     takeoff_segments: Any  # (code, sp, mp, hs, front, hind) -> lp
     apex_segments: Any
     decides_at_apex: bool
+    rebind: Any = field(default=None, repr=False, compare=False)  # for the MuJoCo roots
+
+    def __getattr__(self, name: str) -> Any:  # (only for names not set yet)
+        if name not in _MUJOCO_ROOTS:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        from slipmj.mujoco_engine import stepping
+
+        value = getattr(stepping, name)
+        if self.rebind is not None:
+            value = self.rebind(value)
+        object.__setattr__(self, name, value)
+        return value
 
 
 def _roots():
     from slipmj.analytic import engine
-    from slipmj.mujoco_engine import stepping
 
     return {"run_hybrid": engine.run_hybrid, "end_legs": engine.end_legs,
-            "advance": stepping.advance, "physics_step": stepping.physics_step,
-            "predict_flight": stepping.predict_flight, "servo_ctrl": stepping.servo_ctrl,
             "evaluate_segment": swing.evaluate_segment}
 
 
@@ -137,7 +149,8 @@ def _specialise(cls: type, kernels: Any) -> Compiled:
     roots = {name: binding.rebind(f) for name, f in _roots().items()}
     return Compiled(**roots, start_segment=binding.rebind(start),
                     takeoff_segments=binding.rebind(takeoff),
-                    apex_segments=binding.rebind(apex), decides_at_apex=kernels.apex is not None)
+                    apex_segments=binding.rebind(apex), decides_at_apex=kernels.apex is not None,
+                    rebind=binding.rebind)
 
 
 class _Binding:
