@@ -146,6 +146,26 @@ class signals_held:
             raise stop_error(held)
 
 
+@contextlib.contextmanager
+def children_ignore_ctrl_c() -> Iterator[None]:
+    """A :class:`signals_held` block in which SIGINT is ignored, so that a process started in
+    it, forked or exec'd (an exec'd one's signal mask starts cleared: a hold does not reach
+    it), ignores Ctrl-C from its first instruction: a terminal's Ctrl-C reaches the whole
+    process group, and a child still starting up would print a KeyboardInterrupt traceback of
+    its own. The cost: a Ctrl-C that the kernel hands to another thread of this process during
+    the block is lost, so keep it to starting a process (milliseconds). Main thread only;
+    elsewhere a plain hold."""
+    with signals_held():
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGINT, previous)
+
+
 def _compile_listener():
     from numba.core import event
 

@@ -8,23 +8,22 @@ this process works on the other core; :meth:`BackgroundCompile.wait` before the 
 then finds the engine compiled and loads it (milliseconds). With the cache current the child
 only loads it and ends within a couple of seconds.
 
-The child ignores Ctrl-C (this process handles it) and is a daemon: it ends with this process.
+The child ignores Ctrl-C (this process handles it) and is a daemon: it ends with this process
+(on Linux even when this one is killed by SIGKILL, as a sweep's workers do).
 If it fails, nothing is lost: this process compiles on its own when it gets there.
 """
 
 from __future__ import annotations
 
 import multiprocessing
-import signal
 
-from slipmj.interrupts import signals_held
+from slipmj.interrupts import children_ignore_ctrl_c, init_worker
 
 
 def _compile_analytic() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    # started with both blocked (a Ctrl-C during its start-up is not its own to print);
-    # SIGTERM is how this process is stopped
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    # as a pool's worker (started ignoring Ctrl-C, which is not its own to print): it goes on
+    # ignoring it, ends on SIGTERM and dies with its parent
+    init_worker()
     from slipmj.api import simulate
     from slipmj.params import GaitInit, RunSettings
 
@@ -41,7 +40,7 @@ class BackgroundCompile:
             target=_compile_analytic, name="slipmj-compile", daemon=True)
 
     def __enter__(self) -> BackgroundCompile:
-        with signals_held():
+        with children_ignore_ctrl_c():
             self._process.start()
         return self
 

@@ -13,7 +13,13 @@ import time
 
 import pytest
 
-from slipmj.interrupts import Terminated, exit_code, signals_held, stop_signals_handled
+from slipmj.interrupts import (
+    Terminated,
+    children_ignore_ctrl_c,
+    exit_code,
+    signals_held,
+    stop_signals_handled,
+)
 
 GAIT = ["--speed", "1.2", "--vy0", "0.8", "--attack", "82", "--phi0", "0.2", "--lp0", "0.15"]
 
@@ -105,6 +111,18 @@ def test_a_stop_dropped_by_a_c_callback_is_raised_again():
     with stop_signals_handled(), pytest.raises(Terminated):
         from_c()  # ctypes prints and drops an exception raised in its callback
         _wait_for_handler()
+
+
+def test_a_process_started_in_the_block_ignores_ctrl_c_from_its_start():
+    shows = "import signal; print(signal.getsignal(signal.SIGINT) is signal.SIG_IGN)"
+    with stop_signals_handled():
+        with children_ignore_ctrl_c():
+            child = subprocess.run([sys.executable, "-c", shows], capture_output=True,
+                                   text=True, timeout=60)  # exec'd: its mask starts cleared
+        after = subprocess.run([sys.executable, "-c", shows], capture_output=True, text=True,
+                               timeout=60)
+    assert child.stdout.strip() == "True"
+    assert after.stdout.strip() == "False"
 
 
 def test_a_dropped_stop_raised_by_another_path_is_not_raised_twice():

@@ -26,8 +26,9 @@ is ``floor``; a fixed camera ``side``.
 from slipmj.interrupts import signals_held
 
 # Ctrl-C waits for MuJoCo's import (a quarter of a second): an interrupt inside its extension's
-# initialisation surfaces as an ImportError, and the probe subprocess of its windowing library
-# inherits the blocked signals instead of printing a traceback of its own on the terminal
+# initialisation surfaces as an ImportError. (The probe subprocess its windowing library starts
+# is exec'd, so it does not inherit the held mask: a terminal's Ctrl-C meanwhile can still
+# make it print a traceback; ignoring Ctrl-C here instead could lose it.)
 with signals_held():
     import mujoco as _mujoco
 

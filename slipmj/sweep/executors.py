@@ -85,7 +85,7 @@ class LocalWorkers:
             with process_pool(self.count, context=pool_context()) as pool:
                 try:
                     while pending or running:
-                        # (held: a worker started meanwhile begins with the stop signals
+                        # (held: a worker forked meanwhile begins with the stop signals
                         # blocked, until its initializer ignores Ctrl-C; none prints a
                         # KeyboardInterrupt of its own)
                         with signals_held():
