@@ -38,7 +38,7 @@ EVENT_TIME_TOL = 1e-13  # s, width of the final bracket around an event time
 WORK_ROWS = N_STAGES + 2  # rows of the scratch array k: the stages, f_new, one stage input
 
 
-@njit(cache=True, inline="always")  # (a branch: its callers call the step itself)
+@njit(cache=True, _nrt=False)
 def dop853_step(s: np.ndarray, f: np.ndarray, h: float, p: np.ndarray, k: np.ndarray,
                 s_new: np.ndarray, f_new: np.ndarray, rtol: float, atol: float) -> float:
     """One DOP853 step of length ``h`` from ``s`` (with ``f = rhs(s)``).
@@ -56,13 +56,14 @@ def dop853_step(s: np.ndarray, f: np.ndarray, h: float, p: np.ndarray, k: np.nda
     return dop853_step_loops(s, f, h, p, k, s_new, f_new, rtol, atol)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def dop853_step_loops(s: np.ndarray, f: np.ndarray, h: float, p: np.ndarray, k: np.ndarray,
                       s_new: np.ndarray, f_new: np.ndarray, rtol: float, atol: float) -> float:
     """:func:`dop853_step` for any number of states, written as loops over the tableau."""
     n = s.shape[0]
     tmp = k[N_STAGES + 1]
-    k[0, :] = f
+    for j in range(n):  # (element by element: slice assignment would need the runtime)
+        k[0, j] = f[j]
     for stage in range(1, N_STAGES):
         for j in range(n):
             acc = 0.0
@@ -76,7 +77,8 @@ def dop853_step_loops(s: np.ndarray, f: np.ndarray, h: float, p: np.ndarray, k: 
             acc += B[m] * k[m, j]
         s_new[j] = s[j] + h * acc
     rhs(s_new, p, f_new)
-    k[N_STAGES, :] = f_new
+    for j in range(n):
+        k[N_STAGES, j] = f_new[j]
     err5 = 0.0
     err3 = 0.0
     for j in range(n):
@@ -102,7 +104,7 @@ def step_factor(err: float) -> float:
     return min(MAX_FACTOR, max(MIN_FACTOR, factor))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def state_after(s0: np.ndarray, f0: np.ndarray, dt: float, p: np.ndarray, k: np.ndarray,
                 out: np.ndarray, f_out: np.ndarray) -> None:
     """State a time ``dt`` (within one accepted step) after ``s0``, by one fresh DOP853 step."""
@@ -114,7 +116,7 @@ def state_after(s0: np.ndarray, f0: np.ndarray, dt: float, p: np.ndarray, k: np.
         dop853_step(s0, f0, dt, p, k, out, f_out, 1.0, 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def locate_event(kind: int, rising: bool, s0: np.ndarray, f0: np.ndarray, h: float,
                  g0: float, g1: float, p: np.ndarray, k: np.ndarray, s_out: np.ndarray,
                  f_out: np.ndarray) -> float:
