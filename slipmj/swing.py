@@ -86,31 +86,48 @@ def ramp_segment(phi_r: float, t_a: float, omega: float, phi_max: float) -> np.n
 @njit(cache=True, _nrt=False)
 def evaluate_segment(seg: np.ndarray, t: float) -> tuple[float, float, float]:
     """(phi, phi', phi'') of the motion ``seg`` at time t (s)."""
+    phi, rate = segment_angle(seg, t)
     kind = seg[0]
     if kind == SEG_PENDULUM:
-        phi, rate = evaluate_at(seg, _P_MOTION, t)
         return phi, rate, -seg[_P_W2] * math.sin(phi)
-    if kind == SEG_HOLD:
-        return seg[1], 0.0, 0.0
     if kind == SEG_BLEND:
         tau = t - seg[_B_T0]
         if tau >= seg[_B_T]:
-            return seg[_B_PHI1], 0.0, 0.0
+            return phi, rate, 0.0
+        if tau < 0.0:
+            tau = 0.0
+        c3, c4, c5 = seg[_B_C3], seg[_B_C4], seg[_B_C5]
+        return phi, rate, tau * (6.0 * c3 + tau * (12.0 * c4 + tau * 20.0 * c5))
+    return phi, rate, 0.0
+
+
+@njit(cache=True, _nrt=False)
+def segment_angle(seg: np.ndarray, t: float) -> tuple[float, float]:
+    """(phi, phi') of the motion ``seg`` at time t (s): :func:`evaluate_segment` without the
+    acceleration, which the analytic engine never needs (a pendulum's costs a sine)."""
+    kind = seg[0]
+    if kind == SEG_PENDULUM:
+        return evaluate_at(seg, _P_MOTION, t)
+    if kind == SEG_HOLD:
+        return seg[1], 0.0
+    if kind == SEG_BLEND:
+        tau = t - seg[_B_T0]
+        if tau >= seg[_B_T]:
+            return seg[_B_PHI1], 0.0
         if tau < 0.0:
             tau = 0.0
         c1, c3, c4, c5 = seg[_B_W0], seg[_B_C3], seg[_B_C4], seg[_B_C5]
         phi = seg[_B_PHI0] + tau * (c1 + tau * tau * (c3 + tau * (c4 + tau * c5)))
         rate = c1 + tau * tau * (3.0 * c3 + tau * (4.0 * c4 + tau * 5.0 * c5))
-        accel = tau * (6.0 * c3 + tau * (12.0 * c4 + tau * 20.0 * c5))
-        return phi, rate, accel
+        return phi, rate
     # SEG_RAMP
     tau = t - seg[_R_TA]
     if tau <= 0.0:
-        return seg[_R_PHI], 0.0, 0.0
+        return seg[_R_PHI], 0.0
     phi = seg[_R_PHI] + seg[_R_OMEGA] * tau
     if phi >= seg[_R_MAX]:
-        return max(seg[_R_MAX], seg[_R_PHI]), 0.0, 0.0
-    return phi, seg[_R_OMEGA], 0.0
+        return max(seg[_R_MAX], seg[_R_PHI]), 0.0
+    return phi, seg[_R_OMEGA]
 
 
 @njit(cache=True, _nrt=False)

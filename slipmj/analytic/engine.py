@@ -76,7 +76,7 @@ from slipmj.strategies.base import (
     N_MP,
 )
 from slipmj.strategies.dispatch import apex_segments, decides_at_apex, takeoff_segments
-from slipmj.swing import evaluate_segment, segment_angle_bounds, segment_max_rate
+from slipmj.swing import segment_angle, segment_angle_bounds, segment_max_rate
 
 # Columns of the per-step record array; row i is step i+1 (touchdown i+1 to touchdown i+2).
 (REC_TD_T, REC_TD_PHI, REC_TD_FOOT_X, REC_LEG, REC_TO_T, REC_TO_VX, REC_TO_VY, REC_TO_PHI,
@@ -112,7 +112,7 @@ def _legs(t: float, com: np.ndarray, segs: np.ndarray, stance: int, foot_x: floa
         if leg == stance:
             phi, rate = takeoff_map(com[0] - foot_x, com[1] - foot_y, com[2], com[3])
         else:
-            phi, rate, _ = evaluate_segment(segs[leg], t)
+            phi, rate = segment_angle(segs[leg], t)
         out[2 * leg] = phi
         out[2 * leg + 1] = rate
 
@@ -151,7 +151,7 @@ def _foot(t: float, t0: float, com0: np.ndarray, seg: np.ndarray, g: float,
     (phi, phi')."""
     dt = t - t0
     y = _flight_height(t, t0, com0, g)
-    phi, rate, _ = evaluate_segment(seg, t)
+    phi, rate = segment_angle(seg, t)
     s, c = math.sin(phi), math.cos(phi)
     return (com0[0] + com0[2] * dt - rest * s, y - rest * c,
             com0[2] - rest * c * rate, com0[3] - g * dt + rest * s * rate, phi, rate)
@@ -406,7 +406,7 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
                 break
             hind = stance
             front = 1 - stance
-            phi_f, w_f, _ = evaluate_segment(segs[front], t)
+            phi_f, w_f = segment_angle(segs[front], t)
             hs[H_T] = t
             copy_into(hs, s, H_X)
             hs[H_PHI0 + 2 * hind], hs[H_PHI0 + 2 * hind + 1] = phi_to, w_to
@@ -564,7 +564,7 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
         row += 1
         stance = front
         front = 1 - stance
-        phi_td, _, _ = evaluate_segment(segs[stance], t)
+        phi_td, _ = segment_angle(segs[stance], t)
         p[P_FOOT_X] = foot_x(s[0], phi_td, rest)
         p[P_FOOT_Y] = land_level
         rec[row, REC_TD_T], rec[row, REC_TD_PHI] = t, phi_td

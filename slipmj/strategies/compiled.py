@@ -117,6 +117,14 @@ def _evaluate_with_motion(seg, t):
 
 
 @njit(cache=True)
+def _angle_with_motion(seg, t):
+    if seg[0] == swing.SEG_CUSTOM:
+        phi, rate, _ = USER_MOTION(seg, t)
+        return phi, rate
+    return swing.segment_angle(seg, t)
+
+
+@njit(cache=True)
 def _max_rate_with_motion(seg):
     if seg[0] == swing.SEG_CUSTOM:
         return USER_MOTION_RATE(seg)
@@ -143,6 +151,8 @@ def _specialise(cls: type, kernels: Any) -> Compiled:
     if kernels.motion is not None:  # the rule's own kind first, then slipmj.swing's
         replace[swing.evaluate_segment] = binding.wrap(_evaluate_with_motion,
                                                        USER_MOTION=kernels.motion)
+        replace[swing.segment_angle] = binding.wrap(_angle_with_motion,
+                                                    USER_MOTION=kernels.motion)
         replace[swing.segment_max_rate] = binding.wrap(_max_rate_with_motion,
                                                        USER_MOTION_RATE=kernels.motion_rate)
     binding.replace = replace
