@@ -13,6 +13,7 @@ from slipmj.analytic import engine
 from slipmj.analytic.batch import gait_start
 from slipmj.params import ModelParams, RunSettings
 from slipmj.strategies import FixedAttack, Retraction, SpeedFeedback, check
+from slipmj.strategies.base import N_H, N_MP
 from slipmj.strategies.compiled import _Binding
 from slipmj.sweep.grid import parse_grid
 from slipmj.swing import SEG_N, evaluate_segment, pendulum_segment
@@ -70,13 +71,14 @@ def test_skipping_scan_points_changes_no_bit():
     rules = [check(None), FixedAttack(78.0), Retraction(70.0, 50.0), SpeedFeedback(78.0, 3.0, 1.5)]
     flat, footfalls = np.array([0.0]), np.array([0.0, 0.01, -0.01, 0.02, -0.015, 0.0])
     state, segs = np.empty(engine.N_ST), np.empty((2, SEG_N))
+    mp, hs = np.empty(N_MP), np.empty(N_H)
     compared = 0
     for rule in rules:
         sp, lps = _kernel_rows(rule, grid.points())
         for i, (speed, vy0, attack, phi0, _lp0) in enumerate(grid.points()):
             for levels in (flat, footfalls):
                 gait_start(rule.code, sp[i], lps[i], G, REST, speed, vy0, attack, phi0, 0.0,
-                           state, segs)
+                           state, segs, mp, hs)
                 args = (p.mass, G, p.stiffness, REST, rule.code, sp[i], np.zeros(0), levels,
                         state, segs, 30, 0, s.stance_timeout, s.rtol, s.atol, 0.004, 100_000)
                 fast, ref = engine.run_hybrid(*args), slow(*args)

@@ -57,7 +57,7 @@ from slipmj.result import SimResult, Trajectory, step_records_from_array
 from slipmj.starts import ApexStart, HybridState, apex_state, start_kind
 from slipmj.strategies import Pendulum, Strategy
 from slipmj.strategies import check as check_strategy
-from slipmj.strategies.base import H_FOOT_X, H_FOOT_Y, H_FRONT, H_LP, H_PHI0, H_T, H_X, N_H
+from slipmj.strategies.base import H_FOOT_X, H_FOOT_Y, H_FRONT, H_LP, H_PHI0, H_T, H_X, N_H, N_MP
 from slipmj.strategies.compiled import builtin as builtin_compiled
 from slipmj.strategies.compiled import for_strategy
 from slipmj.swing import SEG_N, hold_segment
@@ -121,7 +121,8 @@ class Prepared:
         if isinstance(start, GaitInit) and self.compiled is builtin_compiled():
             # the batch's compiled start set-up, one implementation (built-in rules)
             gait_start(self.code, self.sp, lp, g, l0, start.speed, start.vy0, start.attack_deg,
-                       start.phi0, self.terrain.height(0.0), state, segs)
+                       start.phi0, self.terrain.height(0.0), state, segs, np.empty(N_MP),
+                       np.empty(N_H))
             return state, segs
         if isinstance(start, GaitInit):  # (a rule of the user's: its own start kernel)
             x, y, vx, vy = start_state(start.speed, start.vy0, start.attack_deg, l0)

@@ -32,11 +32,18 @@ GUARD_FALL = 1     # y - ground, crossing to <= 0 (the CoM reaches the ground un
 def stance_params(mass: float, gravity: float, stiffness: float, rest_length: float,
                   foot_x: float, foot_y: float) -> np.ndarray:
     p = np.empty(N_PARAM)
+    set_stance_params(p, mass, gravity, stiffness, rest_length, foot_x, foot_y)
+    return p
+
+
+@njit(cache=True, _nrt=False)
+def set_stance_params(p: np.ndarray, mass: float, gravity: float, stiffness: float,
+                      rest_length: float, foot_x: float, foot_y: float) -> None:
+    """Fill the parameter vector ``p`` (shape (N_PARAM,)) in place."""
     p[P_MASS], p[P_GRAVITY], p[P_STIFFNESS], p[P_REST], p[P_FOOT_X], p[P_FOOT_Y] = (
         mass, gravity, stiffness, rest_length, foot_x, foot_y)
     p[P_GROUND] = foot_y
     p[P_K_OVER_M] = stiffness / mass
-    return p
 
 
 @njit(cache=True, inline="always")

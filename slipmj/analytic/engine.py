@@ -32,6 +32,7 @@ from numba import njit
 from slipmj.analytic.dynamics import (
     GUARD_FALL,
     GUARD_TAKEOFF,
+    N_PARAM,
     N_STATE,
     P_FOOT_X,
     P_FOOT_Y,
@@ -39,7 +40,7 @@ from slipmj.analytic.dynamics import (
     guard,
     leg_length,
     rhs,
-    stance_params,
+    set_stance_params,
 )
 from slipmj.analytic.ground import cell, com_landing_time, height
 from slipmj.analytic.integrator import (
@@ -249,6 +250,21 @@ def _flight_samples(t_until: float, buf: np.ndarray, n: int, i_next: int, sample
     return buf, n, i_next
 
 
+# Rows of a workspace's 4-vectors (see new_workspace).
+(W_S, W_F, W_S1, W_F1, W_SE, W_FE, W_SE2, W_FE2, W_COM0, W_COM, W_LEGS) = range(11)
+N_W = 11
+
+
+@njit(cache=True)
+def new_workspace():
+    """The scratch arrays of one run, which a batch allocates once and reuses for every run
+    (an allocation and its release cost more than a short run's bookkeeping): the 4-vectors
+    (``W_*`` rows), the integrator's stages, the strategy kernels' model and hybrid-state
+    vectors, the stance parameters, two ground levels, and an empty sample buffer."""
+    return (np.empty((N_W, N_STATE)), np.empty((WORK_ROWS, N_STATE)), np.empty(N_MP),
+            np.empty(N_H), np.empty(N_PARAM), np.empty((2, 1)), np.empty((0, N_SMP)))
+
+
 @njit(cache=True)
 def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code: int,
                sp: np.ndarray, edges: np.ndarray, levels: np.ndarray, state: np.ndarray,
@@ -272,23 +288,35 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
     accepted stance steps and events; and the ``(n, N_SMP)`` trajectory sampled at the times
     ``i * sample_dt`` from ``i = state[ST_NEXT_SAMPLE]`` on (empty when ``sample_dt <= 0``).
     """
-    rec = np.full((steps + 1, N_REC), np.nan)
-    s = np.empty(N_STATE)
-    f = np.empty(N_STATE)
-    s1 = np.empty(N_STATE)
-    f1 = np.empty(N_STATE)
-    se = np.empty(N_STATE)  # state at a located event, and a second candidate's
-    fe = np.empty(N_STATE)
-    se2 = np.empty(N_STATE)
-    fe2 = np.empty(N_STATE)
-    k = np.empty((WORK_ROWS, N_STATE))
-    com0 = np.empty(N_STATE)
-    com = np.empty(N_STATE)
-    legs = np.empty(4)
-    segs = segs.copy()
-    mp = np.empty(N_MP)  # what the strategy's kernels are given: the model, the hybrid state
+    rec = np.empty((steps + 1, N_REC))
+    end = np.empty(N_ST)
+    end_segs = segs.copy()
+    outcome, drift, samples = run_hybrid_into(
+        new_workspace(), rec, end, end_segs, mass, gravity, stiffness, rest, code, sp, edges,
+        levels, state, steps, apex_stop, stance_timeout, rtol, atol, sample_dt, work_limit)
+    return outcome, rec, end, end_segs, drift, samples
+
+
+@njit(cache=True)
+def run_hybrid_into(work: tuple, rec: np.ndarray, end: np.ndarray, segs: np.ndarray,
+                    mass: float, gravity: float, stiffness: float, rest: float, code: int,
+                    sp: np.ndarray, edges: np.ndarray, levels: np.ndarray, state: np.ndarray,
+                    steps: int, apex_stop: int, stance_timeout: float, rtol: float,
+                    atol: float, sample_dt: float, work_limit: int):
+    """:func:`run_hybrid` into given arrays, allocating nothing unless it samples: ``work``
+    (:func:`new_workspace`), ``rec`` ((steps + 1, N_REC), overwritten), ``end`` (N_ST) and
+    ``segs`` (the start's swing motions, which become the end's). Returns ``(outcome,
+    max_energy_drift, samples)``."""
+    vecs, k, mp, hs, p, levs, no_samples = work
+    for r in range(steps + 1):
+        for c in range(N_REC):
+            rec[r, c] = np.nan
+    s, f, s1, f1 = vecs[W_S], vecs[W_F], vecs[W_S1], vecs[W_F1]
+    se, fe = vecs[W_SE], vecs[W_FE]  # state at a located event, and a second candidate's
+    se2, fe2 = vecs[W_SE2], vecs[W_FE2]
+    com0, com, legs = vecs[W_COM0], vecs[W_COM], vecs[W_LEGS]
+    # what the strategy's kernels are given: the model (mp), the hybrid state (hs)
     mp[0], mp[1], mp[2], mp[3] = mass, gravity, stiffness, rest
-    hs = np.empty(N_H)
     at_apex = decides_at_apex(code)
 
     t = state[ST_T]
@@ -296,12 +324,12 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
     lp = state[ST_LP]
     e0 = state[ST_E0]
     sampling = sample_dt > 0.0
-    buf = np.empty((256 if sampling else 0, N_SMP))
+    buf = np.empty((256, N_SMP)) if sampling else no_samples
     n_smp = 0
     i_next = int(state[ST_NEXT_SAMPLE])
     h = INITIAL_STEP
     outcome = -1
-    p = stance_params(mass, gravity, stiffness, rest, state[ST_FOOT_X], state[ST_FOOT_Y])
+    set_stance_params(p, mass, gravity, stiffness, rest, state[ST_FOOT_X], state[ST_FOOT_Y])
     if state[ST_PHASE] == PHASE_STANCE:
         stance = int(state[ST_LEG])
         front = 1 - stance
@@ -319,8 +347,7 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
     # terrain of one block; `nxt` indexes the level of the coming touchdown.
     footfalls = edges.shape[0] == 0
     n_lev = levels.shape[0]
-    lev = np.empty(1)
-    lev_next = np.empty(1)
+    lev, lev_next = levs[0], levs[1]
     nxt = 1 if stance >= 0 else 0
     lev[0] = state[ST_FOOT_Y] if stance >= 0 else levels[0]
     ground = lev if footfalls else levels
@@ -448,87 +475,97 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
         # no later landing, trip or work limit changes its outcome (see after the loop).
         ends_at_apex = flight_t0 <= t_apex and (
             com0[2] <= 0.0 or (apex_stop > 0 and row + 1 == apex_stop))
-        while ta < t_ground and not (landed or tripped):
-            work += 1
-            if work > work_limit:
-                outcome = STEP_LIMIT
-                t_event = ta
-                break
-            if apex_due and ta >= t_apex:
-                apex_due = False
-                if sampling:  # up to the apex with the old motions
-                    buf, n_smp, i_next = _flight_samples(
-                        t_apex, buf, n_smp, i_next, sample_dt, flight_t0, com0, gravity, segs,
-                        lp, front, com, legs)
-                _flight_com(t_apex, flight_t0, com0, gravity, com)
-                _legs(t_apex, com, segs, -1, 0.0, 0.0, legs)
-                hs[H_T] = t_apex
-                copy_into(hs, com, H_X)
-                copy_into(hs, legs, H_PHI0)
-                hs[H_X + 3] = 0.0
-                hs[H_FRONT], hs[H_FOOT_X], hs[H_FOOT_Y], hs[H_LP] = \
-                    front, p[P_FOOT_X], p[P_FOOT_Y], lp
-                lp = apex_segments(code, sp, mp, hs, segs[front], segs[1 - front])
-                if row >= 0:
-                    rec[row, REC_LP] = lp
-                rate = segment_max_rate(seg)
-                scan = TD_SCAN_MAX if rate * TD_SCAN_MAX <= TD_SCAN_ANGLE else \
-                    TD_SCAN_ANGLE / rate
-                xa, ya, _, _, phi_k, rate_k = _foot(ta, flight_t0, com0, seg, gravity, rest)
-                t_k = ta
-                ca = cell(edges, xa)
-                clear = ya - ground[ca] > 0.0  # a foot put below ground passes through it
-            if ends_at_apex and ta >= t_apex:
-                break
-            tb = min(ta + scan, t_ground)
-            if (apex_due or not switched) and tb >= t_apex:  # (apex decision, footfalls)
-                tb = t_apex
-            if footfalls and tb != t_apex:
-                # Flat ground: where the foot surely stays on its side (or rises above), the
-                # scan point's outcome is known without evaluating the motion.
-                side = _foot_side(tb, flight_t0, com0, seg, gravity, rest, ground[0], t_k,
-                                  phi_k, rate_k)
-                if side > 0 or (side < 0 and not clear):
-                    clear = clear or side > 0
-                    ta = tb
-                    continue
-            xb, yb, _, _, phi_k, rate_k = _foot(tb, flight_t0, com0, seg, gravity, rest)
-            t_k = tb
-            cb = cell(edges, xb)
-            # Walk through the step edges the foot crossed in (ta, tb], one block at a time.
-            while True:
-                if ca == cb:
-                    level = ground[ca]
-                    if clear and yb - level <= 0.0:
-                        t_event = _foot_root(ta, tb, level, True, flight_t0, com0, seg,
+        # The scan; a rule that decides at the apex stops it there once (the inner loop is
+        # left for that, so that nothing it rebinds, the sample buffer, costs numba's
+        # reference counting at every scan point).
+        while True:
+            decide = False
+            while ta < t_ground and not (landed or tripped):
+                work += 1
+                if work > work_limit:
+                    outcome = STEP_LIMIT
+                    t_event = ta
+                    break
+                if apex_due and ta >= t_apex:
+                    decide = True
+                    break
+                if ends_at_apex and ta >= t_apex:
+                    break
+                tb = min(ta + scan, t_ground)
+                if (apex_due or not switched) and tb >= t_apex:  # (apex decision, footfalls)
+                    tb = t_apex
+                if footfalls and tb != t_apex:
+                    # Flat ground: where the foot surely stays on its side (or rises above), the
+                    # scan point's outcome is known without evaluating the motion.
+                    side = _foot_side(tb, flight_t0, com0, seg, gravity, rest, ground[0], t_k,
+                                      phi_k, rate_k)
+                    if side > 0 or (side < 0 and not clear):
+                        clear = clear or side > 0
+                        ta = tb
+                        continue
+                xb, yb, _, _, phi_k, rate_k = _foot(tb, flight_t0, com0, seg, gravity, rest)
+                t_k = tb
+                cb = cell(edges, xb)
+                # Walk through the step edges the foot crossed in (ta, tb], one block at a time.
+                while True:
+                    if ca == cb:
+                        level = ground[ca]
+                        if clear and yb - level <= 0.0:
+                            t_event = _foot_root(ta, tb, level, True, flight_t0, com0, seg,
+                                                 gravity, rest)
+                            landed, land_level = True, level
+                        clear = clear or yb - level > 0.0  # a foot below ground came back above
+                        break
+                    c_next = ca + 1 if cb > ca else ca - 1
+                    edge = edges[ca] if cb > ca else edges[ca - 1]
+                    tc = _foot_root(ta, tb, edge, False, flight_t0, com0, seg, gravity, rest)
+                    _, yc, _, _, _, _ = _foot(tc, flight_t0, com0, seg, gravity, rest)
+                    if clear and yc - ground[ca] <= 0.0:  # landed on this block before the edge
+                        t_event = _foot_root(ta, tc, ground[ca], True, flight_t0, com0, seg,
                                              gravity, rest)
-                        landed, land_level = True, level
-                    clear = clear or yb - level > 0.0  # a foot below ground came back above
-                    break
-                c_next = ca + 1 if cb > ca else ca - 1
-                edge = edges[ca] if cb > ca else edges[ca - 1]
-                tc = _foot_root(ta, tb, edge, False, flight_t0, com0, seg, gravity, rest)
-                _, yc, _, _, _, _ = _foot(tc, flight_t0, com0, seg, gravity, rest)
-                if clear and yc - ground[ca] <= 0.0:  # landed on this block before the edge
-                    t_event = _foot_root(ta, tc, ground[ca], True, flight_t0, com0, seg,
-                                         gravity, rest)
-                    landed, land_level = True, ground[ca]
-                    break
-                clear = clear or yc - ground[ca] > 0.0
-                if clear and yc - ground[c_next] <= 0.0:  # the foot meets a riser
-                    t_event = tc
-                    tripped = True
-                    break
-                clear = clear or yc - ground[c_next] > 0.0
-                ta, ca = tc, c_next
-            if not (switched or landed) and tb == t_apex:
-                # footfalls: the apex; the coming touchdown's ground takes over. A foot below
-                # it lands only once it comes down onto it from above, as a foot below the
-                # ground after takeoff does.
-                switched = True
-                lev[0] = lev_next[0]
-                clear = yb - lev[0] > 0.0
-            ta, ca = tb, cb
+                        landed, land_level = True, ground[ca]
+                        break
+                    clear = clear or yc - ground[ca] > 0.0
+                    if clear and yc - ground[c_next] <= 0.0:  # the foot meets a riser
+                        t_event = tc
+                        tripped = True
+                        break
+                    clear = clear or yc - ground[c_next] > 0.0
+                    ta, ca = tc, c_next
+                if not (switched or landed) and tb == t_apex:
+                    # footfalls: the apex; the coming touchdown's ground takes over. A foot below
+                    # it lands only once it comes down onto it from above, as a foot below the
+                    # ground after takeoff does.
+                    switched = True
+                    lev[0] = lev_next[0]
+                    clear = yb - lev[0] > 0.0
+                ta, ca = tb, cb
+            if not decide:
+                break
+            apex_due = False
+            if sampling:  # up to the apex with the old motions
+                buf, n_smp, i_next = _flight_samples(
+                    t_apex, buf, n_smp, i_next, sample_dt, flight_t0, com0, gravity, segs,
+                    lp, front, com, legs)
+            _flight_com(t_apex, flight_t0, com0, gravity, com)
+            _legs(t_apex, com, segs, -1, 0.0, 0.0, legs)
+            hs[H_T] = t_apex
+            copy_into(hs, com, H_X)
+            copy_into(hs, legs, H_PHI0)
+            hs[H_X + 3] = 0.0
+            hs[H_FRONT], hs[H_FOOT_X], hs[H_FOOT_Y], hs[H_LP] = \
+                front, p[P_FOOT_X], p[P_FOOT_Y], lp
+            lp = apex_segments(code, sp, mp, hs, segs[front], segs[1 - front])
+            if row >= 0:
+                rec[row, REC_LP] = lp
+            rate = segment_max_rate(seg)
+            scan = TD_SCAN_MAX if rate * TD_SCAN_MAX <= TD_SCAN_ANGLE else \
+                TD_SCAN_ANGLE / rate
+            xa, ya, _, _, phi_k, rate_k = _foot(ta, flight_t0, com0, seg, gravity, rest)
+            t_k = ta
+            ca = cell(edges, xa)
+            clear = ya - ground[ca] > 0.0  # a foot put below ground passes through it
+            work -= 1  # (the scan goes on with this scan point, counted once)
         t_end = t_event
         if flight_t0 <= t_apex <= t_event:
             if row >= 0:
@@ -585,7 +622,6 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
         buf = _write_sample(buf, n_smp, t, s, legs, lp, end_stance, p[P_FOOT_X], p[P_FOOT_Y],
                             front)
         n_smp += 1
-    end = np.empty(N_ST)
     end[ST_PHASE] = PHASE_STANCE if in_stance else PHASE_FLIGHT
     end[ST_T] = t
     copy_into(end, s, ST_X)
@@ -595,7 +631,7 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
     end[ST_LP] = lp
     end[ST_E0] = e0
     end[ST_NEXT_SAMPLE] = i_next
-    return outcome, rec, end, segs, drift, buf[:n_smp].copy()
+    return outcome, drift, buf[:n_smp].copy() if sampling else buf
 
 
 @njit(cache=True)
