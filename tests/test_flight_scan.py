@@ -45,6 +45,26 @@ def test_a_sure_side_is_the_side_the_foot_is_on():
     assert sure > 2000  # (it is sure most of the time, or it would save nothing)
 
 
+def test_cosine_bounds_hold_and_are_tight():
+    """_cos_range's bounds on cos over [lo, hi] contain cos at every point of the interval,
+    inside [-1, 1] rad (Taylor polynomials) and outside it (cos itself), and in [-1, 1] are
+    within 3e-7 of the true extremes."""
+    rng = np.random.default_rng(5)
+    for _ in range(3000):
+        centre = rng.choice([rng.uniform(-1.0, 1.0), rng.uniform(-8.0, 8.0)])
+        lo = centre - rng.uniform(0.0, 0.4)
+        hi = centre + rng.uniform(0.0, 0.4)
+        below, above = engine._cos_range(lo, hi)
+        c = np.cos(np.linspace(lo, hi, 401))
+        assert below <= c.min() and c.max() <= above
+        if -1.0 <= lo and hi <= 1.0:
+            true_max = 1.0 if lo <= 0.0 <= hi else max(math.cos(lo), math.cos(hi))
+            assert above - true_max < 3e-7
+            assert min(math.cos(lo), math.cos(hi)) - below < 3e-9
+    assert engine._cos_range(math.nan, math.nan) == (-1.0, 1.0)
+    assert engine._cos_range(0.0, 4.0) == (-1.0, 1.0)  # wider than pi: no bound
+
+
 @njit(cache=True)
 def _never_sure(t, t0, com0, seg, g, rest, level, t_known, phi_known, rate_known):
     return 0

@@ -159,6 +159,44 @@ def _foot(t: float, t0: float, com0: np.ndarray, seg: np.ndarray, g: float,
 
 
 @njit(cache=True, _nrt=False)
+def _cos_range(lo: float, hi: float) -> tuple[float, float]:
+    """Bounds (below, above) on cos over [lo, hi] (NaN ends: no bound), for _foot_side.
+
+    Within [-1, 1] rad (a swinging leg's usual range) they come from Taylor polynomials, not
+    from cos: the partial sums of cos's series bound it on the whole line, from above when
+    they end in an x^(4j) term and from below when they end in an x^(4j+2) term, and on
+    [-1, 1] these two are within 3e-7 and 2e-9 of it (a scan point's cosines were a third of
+    the scan's time). Elsewhere cos at the ends, 1 where a multiple of 2 pi lies inside and -1
+    where an odd multiple of pi does.
+    """
+    if not hi - lo < math.pi:
+        return -1.0, 1.0
+    if -1.0 <= lo and hi <= 1.0:  # (+-1e-15: the polynomials' own rounding)
+        above = 1.0 if lo <= 0.0 <= hi else max(_cos_above(lo), _cos_above(hi)) + 1e-15
+        return min(_cos_below(lo), _cos_below(hi)) - 1e-15, above
+    c_lo, c_hi = math.cos(lo), math.cos(hi)
+    above = 1.0 if math.floor(hi / (2.0 * math.pi)) * 2.0 * math.pi >= lo else max(c_lo, c_hi)
+    below = -1.0 if (math.floor((hi - math.pi) / (2.0 * math.pi)) * 2.0 * math.pi
+                     + math.pi >= lo) else min(c_lo, c_hi)
+    return below, above
+
+
+@njit(cache=True, _nrt=False)
+def _cos_above(x: float) -> float:
+    """1 - x^2/2! + x^4/4! - x^6/6! + x^8/8! >= cos x, for every x."""
+    z = x * x
+    return 1.0 + z * (-1.0 / 2.0 + z * (1.0 / 24.0 + z * (-1.0 / 720.0 + z * (1.0 / 40320.0))))
+
+
+@njit(cache=True, _nrt=False)
+def _cos_below(x: float) -> float:
+    """1 - x^2/2! + ... + x^8/8! - x^10/10! <= cos x, for every x."""
+    z = x * x
+    return 1.0 + z * (-1.0 / 2.0 + z * (1.0 / 24.0 + z * (-1.0 / 720.0 + z * (
+        1.0 / 40320.0 - z * (1.0 / 3628800.0)))))
+
+
+@njit(cache=True, _nrt=False)
 def _foot_side(t: float, t0: float, com0: np.ndarray, seg: np.ndarray, g: float, rest: float,
                level: float, t_known: float, phi_known: float, rate_known: float) -> int:
     """Where the front foot surely is at time t relative to the ground ``level``, without
@@ -168,15 +206,7 @@ def _foot_side(t: float, t0: float, com0: np.ndarray, seg: np.ndarray, g: float,
     above rounding so that a sure answer is the sign :func:`_foot` would give."""
     y = _flight_height(t, t0, com0, g)
     lo, hi = segment_angle_bounds(seg, t_known, phi_known, rate_known, t)
-    lo, hi = lo - SIDE_MARGIN, hi + SIDE_MARGIN
-    if not hi - lo < math.pi:
-        c_max, c_min = 1.0, -1.0
-    else:  # cos over [lo, hi]: largest at a multiple of 2 pi inside, else at an end
-        c_lo, c_hi = math.cos(lo), math.cos(hi)
-        c_max = 1.0 if math.floor(hi / (2.0 * math.pi)) * 2.0 * math.pi >= lo \
-            else max(c_lo, c_hi)
-        c_min = -1.0 if (math.floor((hi - math.pi) / (2.0 * math.pi)) * 2.0 * math.pi
-                         + math.pi >= lo) else min(c_lo, c_hi)
+    c_min, c_max = _cos_range(lo - SIDE_MARGIN, hi + SIDE_MARGIN)
     if y - rest * c_max - level > SIDE_MARGIN:
         return 1
     if y - rest * c_min - level < -SIDE_MARGIN:
