@@ -84,6 +84,31 @@ def test_it_runs_in_both_engines_from_the_api_and_decides_at_the_apex(rule_class
             assert landed == pytest.approx(alpha, abs=tol)
 
 
+def test_a_batch_of_its_runs_is_the_runs_simulate_makes(rule_class):
+    """analytic.run_batch with the rule runs its own kernels (it once ran the built-in loop,
+    whose apex never came: every run ended no_touchdown): apex and GaitInit starts, each run's
+    outcome, steps and records those of simulate to the bit."""
+    import numpy as np
+
+    from slipmj import analytic, outcomes
+
+    rule = rule_class(attack_deg=68.0)
+    apexes = [slipmj.ApexStart(height=h, speed=v) for h in (0.98, 1.0, 1.03) for v in (4.8, 5.0)]
+    rows = np.array([[5.0, 0.5, 68.0, 0.3, 0.15], [4.5, 0.8, 70.0, 0.0, 0.2]])
+    gaits = [slipmj.GaitInit(*map(float, row)) for row in rows]
+    for starts, batch in ((apexes, analytic.run_batch(apexes, rule, records="all")),
+                          (gaits, analytic.run_batch(rows, rule, records="all"))):
+        for i, start in enumerate(starts):
+            result = slipmj.simulate(start, rule)
+            assert outcomes.name(int(batch.code[i])) == result.outcome
+            assert batch.steps[i] == result.n_steps
+            _code, rec, _end, drift, _ = analytic.run_raw(
+                start, slipmj.ModelParams(), slipmj.RunSettings(), strategy=rule)
+            assert batch.records[i].tobytes() == rec.tobytes()
+            assert batch.energy_drift[i] == drift
+    assert outcomes.name(int(analytic.run_batch(apexes[1:2], rule).code[0])) == "completed"
+
+
 def test_the_cli_runs_it_with_flags_from_its_fields(capsys, rule_class):
     assert main(["simulate", *RULE, *APEX, "--steps", "3", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

@@ -313,7 +313,8 @@ def run_batch(starts: Any, strategy: Strategy | None = None, params: ModelParams
         raise ParameterError(f"records must be one of {', '.join(KEEP)}, got {records!r}")
     if isinstance(apex_stop, bool) or not isinstance(apex_stop, int) or apex_stop < 0:
         raise ParameterError(f"apex_stop must be an integer >= 0, got {apex_stop!r}")
-    gaits, states, segs, sps, lps = _batch_inputs(starts, strategy, params, terrain)
+    compiled = for_strategy(strategy)
+    gaits, states, segs, sps, lps = _batch_inputs(starts, strategy, params, terrain, compiled)
     n = max(gaits.shape[0], states.shape[0])
     out_code = np.zeros(n, dtype=np.int64)
     out_steps = np.zeros(n, dtype=np.int64)
@@ -330,7 +331,7 @@ def run_batch(starts: Any, strategy: Strategy | None = None, params: ModelParams
     i = 0
     while i < n:
         with signals_held():
-            i, kept_rows, kept = _batch.run_range(
+            i, kept_rows, kept = compiled.run_range(  # (a rule of the user's: its own)
                 gaits, states, segs, sps, lps, strategy.code, p.mass, p.gravity, p.stiffness,
                 p.rest_length, edges, levels, terrain.height(0.0), settings.steps, apex_stop,
                 settings.stance_timeout, settings.rtol, settings.atol, WORK_LIMIT, i,
@@ -345,16 +346,17 @@ def run_batch(starts: Any, strategy: Strategy | None = None, params: ModelParams
                                                             _engine.N_REC)))
 
 
-def _batch_inputs(starts: Any, strategy: Strategy, params: ModelParams, terrain: Terrain):
+def _batch_inputs(starts: Any, strategy: Strategy, params: ModelParams, terrain: Terrain,
+                  compiled: Any):
     """The compiled batch's inputs: (gaits, states, segs, sps, lps); either ``gaits`` has a
-    row per point (GaitInit values) or ``states``/``segs`` do (prepared starts)."""
+    row per point (GaitInit values) or ``states``/``segs`` do (prepared starts). A rule of the
+    user's has its GaitInit rows prepared as ``run`` prepares them (its own start kernel)."""
+    if isinstance(starts, np.ndarray) and starts.dtype.kind == "f" \
+            and compiled is not builtin_compiled():
+        starts = [GaitInit(**dict(zip(_GAIT_FIELDS, map(float, row), strict=True)))
+                  for row in _checked_gait_rows(starts)]
     if isinstance(starts, np.ndarray) and starts.dtype.kind == "f":
-        gaits = np.ascontiguousarray(starts, dtype=float)
-        if gaits.ndim != 2 or gaits.shape[1] != _batch.N_GAIT:
-            raise ParameterError(f"starts must be a (B, {_batch.N_GAIT}) array of GaitInit "
-                                 f"values (speed, vy0, attack_deg, phi0, lp0), got shape "
-                                 f"{gaits.shape}")
-        check_gait_rows(gaits)
+        gaits = _checked_gait_rows(starts)
         sps, lps = _gait_kernel_rows(strategy, gaits)
         return (gaits, np.zeros((0, N_ST)), np.zeros((0, 2, SEG_N)), sps, lps)
     preps = [Prepared(s, strategy, params, terrain) for s in starts]
@@ -367,6 +369,16 @@ def _batch_inputs(starts: Any, strategy: Strategy, params: ModelParams, terrain:
 
 
 _GAIT_FIELDS = ("speed", "vy0", "attack_deg", "phi0", "lp0")
+
+
+def _checked_gait_rows(starts: np.ndarray) -> np.ndarray:
+    gaits = np.ascontiguousarray(starts, dtype=float)
+    if gaits.ndim != 2 or gaits.shape[1] != _batch.N_GAIT:
+        raise ParameterError(f"starts must be a (B, {_batch.N_GAIT}) array of GaitInit "
+                             f"values (speed, vy0, attack_deg, phi0, lp0), got shape "
+                             f"{gaits.shape}")
+    check_gait_rows(gaits)
+    return gaits
 
 
 def check_gait_rows(gaits: np.ndarray) -> None:
@@ -436,6 +448,7 @@ def _batch_chained(gaits, states, segs, sps, lps, strategy, params, settings, te
             q = Prepared.__new__(Prepared)
             q.strategy, q.code, q.sp, q.terrain, q.params = strategy, strategy.code, sp, \
                 terrain, params
+            q.compiled = for_strategy(strategy)
             q.edges = np.ascontiguousarray(terrain.edges, dtype=float)
             q.levels = np.ascontiguousarray(terrain.levels, dtype=float)
             q.state, q.segs = st.copy(), sg.copy()

@@ -13,6 +13,7 @@ directory of its own, stamped by the rule's file and everything the engines read
 from __future__ import annotations
 
 import hashlib
+import importlib
 import types
 from dataclasses import dataclass, field
 from typing import Any
@@ -23,17 +24,20 @@ from numba.core.registry import CPUDispatcher
 from slipmj import compiled_cache, swing
 from slipmj.strategies import dispatch
 
-# MuJoCo's compiled loop (slipmj.mujoco_engine.stepping), resolved on first use: importing
-# MuJoCo costs a quarter of a second (and a probe subprocess of its windowing library) that an
-# analytic run or a sweep need not pay.
-_MUJOCO_ROOTS = ("advance", "physics_step", "predict_flight", "servo_ctrl")
+# Entry points resolved on first use, by the module that holds them: MuJoCo's compiled loop
+# (importing MuJoCo costs a quarter of a second, and a probe subprocess of its windowing
+# library, that an analytic run or a sweep need not pay) and the analytic batch's loop (a rule
+# of the user's compiles it only when it runs a batch).
+_LAZY_ROOTS = {**dict.fromkeys(("advance", "physics_step", "predict_flight", "servo_ctrl"),
+                               "slipmj.mujoco_engine.stepping"),
+               "run_range": "slipmj.analytic.batch"}
 
 
 @dataclass(frozen=True)
 class Compiled:
     """The compiled entry points of both engines for one set of rules. MuJoCo's (``advance``,
-    ``physics_step``, ``predict_flight``, ``servo_ctrl``) are attributes too, made when first
-    read."""
+    ``physics_step``, ``predict_flight``, ``servo_ctrl``) and the analytic batch's
+    (``run_range``) are attributes too, made when first read."""
 
     run_hybrid: Any        # analytic engine: slipmj.analytic.engine.run_hybrid
     end_legs: Any
@@ -42,14 +46,12 @@ class Compiled:
     takeoff_segments: Any  # (code, sp, mp, hs, front, hind) -> lp
     apex_segments: Any
     decides_at_apex: bool
-    rebind: Any = field(default=None, repr=False, compare=False)  # for the MuJoCo roots
+    rebind: Any = field(default=None, repr=False, compare=False)  # for the lazy roots
 
     def __getattr__(self, name: str) -> Any:  # (only for names not set yet)
-        if name not in _MUJOCO_ROOTS:
+        if name not in _LAZY_ROOTS:
             raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-        from slipmj.mujoco_engine import stepping
-
-        value = getattr(stepping, name)
+        value = getattr(importlib.import_module(_LAZY_ROOTS[name]), name)
         if self.rebind is not None:
             value = self.rebind(value)
         object.__setattr__(self, name, value)
