@@ -100,6 +100,7 @@ def run_range(gaits: np.ndarray, states: np.ndarray, segs: np.ndarray, sps: np.n
     work = new_workspace()  # (one for all the runs: allocations would cost more than a run)
     _vecs, _k, mp, hs, _p, _levs, _none = work
     rec = np.empty((steps + 1, N_REC))
+    dirty = steps + 1  # rows of rec the last run may have written
     kept_rows = np.empty(16, np.int64)
     kept = np.empty((16 if keep > 0 else 0, steps + 1, N_REC))
     n_kept = 0
@@ -115,12 +116,12 @@ def run_range(gaits: np.ndarray, states: np.ndarray, segs: np.ndarray, sps: np.n
             copy_into(state, states[i])
             for leg in range(2):
                 copy_into(run_segs[leg], segs[i, leg])
-        outcome, drift, _smp = run_hybrid_into(
-            work, rec, out_end[i], run_segs, mass, gravity, stiffness, rest, code, sps[i],
-            edges, levels, state, steps, apex_stop, stance_timeout, rtol, atol, 0.0,
+        outcome, drift, _smp, dirty = run_hybrid_into(
+            work, rec, dirty, out_end[i], run_segs, mass, gravity, stiffness, rest, code,
+            sps[i], edges, levels, state, steps, apex_stop, stance_timeout, rtol, atol, 0.0,
             work_limit)
         touchdowns = 0
-        for r in range(rec.shape[0]):
+        for r in range(dirty):
             if not math.isnan(rec[r, REC_TD_T]):
                 touchdowns += 1
         out_code[i] = outcome

@@ -321,24 +321,28 @@ def run_hybrid(mass: float, gravity: float, stiffness: float, rest: float, code:
     rec = np.empty((steps + 1, N_REC))
     end = np.empty(N_ST)
     end_segs = segs.copy()
-    outcome, drift, samples = run_hybrid_into(
-        new_workspace(), rec, end, end_segs, mass, gravity, stiffness, rest, code, sp, edges,
-        levels, state, steps, apex_stop, stance_timeout, rtol, atol, sample_dt, work_limit)
+    outcome, drift, samples, _rows = run_hybrid_into(
+        new_workspace(), rec, steps + 1, end, end_segs, mass, gravity, stiffness, rest, code,
+        sp, edges, levels, state, steps, apex_stop, stance_timeout, rtol, atol, sample_dt,
+        work_limit)
     return outcome, rec, end, end_segs, drift, samples
 
 
 @njit(cache=True)
-def run_hybrid_into(work: tuple, rec: np.ndarray, end: np.ndarray, segs: np.ndarray,
-                    mass: float, gravity: float, stiffness: float, rest: float, code: int,
-                    sp: np.ndarray, edges: np.ndarray, levels: np.ndarray, state: np.ndarray,
-                    steps: int, apex_stop: int, stance_timeout: float, rtol: float,
-                    atol: float, sample_dt: float, work_limit: int):
+def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
+                    segs: np.ndarray, mass: float, gravity: float, stiffness: float,
+                    rest: float, code: int, sp: np.ndarray, edges: np.ndarray,
+                    levels: np.ndarray, state: np.ndarray, steps: int, apex_stop: int,
+                    stance_timeout: float, rtol: float, atol: float, sample_dt: float,
+                    work_limit: int):
     """:func:`run_hybrid` into given arrays, allocating nothing unless it samples: ``work``
-    (:func:`new_workspace`), ``rec`` ((steps + 1, N_REC), overwritten), ``end`` (N_ST) and
-    ``segs`` (the start's swing motions, which become the end's). Returns ``(outcome,
-    max_energy_drift, samples)``."""
+    (:func:`new_workspace`), ``rec`` ((steps + 1, N_REC)) whose first ``dirty`` rows may hold
+    anything and the rest NaN, ``end`` (N_ST) and ``segs`` (the start's swing motions, which
+    become the end's). Returns ``(outcome, max_energy_drift, samples, rows)``: records are
+    written only to the first ``rows`` rows (a batch resets only those for its next run: most
+    runs end within a step or two of 100)."""
     vecs, k, mp, hs, p, levs, no_samples = work
-    for r in range(steps + 1):
+    for r in range(min(dirty, steps + 1)):
         for c in range(N_REC):
             rec[r, c] = np.nan
     s, f, s1, f1 = vecs[W_S], vecs[W_F], vecs[W_S1], vecs[W_F1]
@@ -661,7 +665,7 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, end: np.ndarray, segs: np.ndar
     end[ST_LP] = lp
     end[ST_E0] = e0
     end[ST_NEXT_SAMPLE] = i_next
-    return outcome, drift, buf[:n_smp].copy() if sampling else buf
+    return outcome, drift, buf[:n_smp].copy() if sampling else buf, row + 1
 
 
 @njit(cache=True)
