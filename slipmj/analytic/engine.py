@@ -248,10 +248,24 @@ def _write_sample(buf: np.ndarray, n: int, t: float, com: np.ndarray, legs: np.n
                   front: int) -> np.ndarray:
     """Append one sample row (growing ``buf`` when full); returns the buffer."""
     if n == buf.shape[0]:
-        grown = np.empty((2 * buf.shape[0] + 16, N_SMP))
-        for i in range(n):
-            copy_into(grown[i], buf[i])
-        buf = grown
+        buf = _grown(buf)
+    _put_sample(buf, n, t, com, legs, lp, stance, foot_x, foot_y, front)
+    return buf
+
+
+@njit(cache=True)
+def _grown(buf: np.ndarray) -> np.ndarray:
+    """The sample buffer with room for more rows (its rows copied)."""
+    grown = np.empty((2 * buf.shape[0] + 16, N_SMP))
+    for i in range(buf.shape[0]):
+        copy_into(grown[i], buf[i])
+    return grown
+
+
+@njit(cache=True, _nrt=False)
+def _put_sample(buf: np.ndarray, n: int, t: float, com: np.ndarray, legs: np.ndarray,
+                lp: float, stance: int, foot_x: float, foot_y: float, front: int) -> None:
+    """Write sample row ``n`` of ``buf`` (which has room for it)."""
     buf[n, SMP_T] = t
     copy_into(buf[n], com, SMP_X)
     copy_into(buf[n], legs, SMP_PHI0)
@@ -260,7 +274,6 @@ def _write_sample(buf: np.ndarray, n: int, t: float, com: np.ndarray, legs: np.n
     buf[n, SMP_FOOT_X] = foot_x if stance >= 0 else math.nan
     buf[n, SMP_FOOT_Y] = foot_y if stance >= 0 else math.nan
     buf[n, SMP_FRONT] = front
-    return buf
 
 
 @njit(cache=True)
@@ -400,61 +413,74 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
             t_limit = t + stance_timeout
             rhs(s, p, f)
             work = 0
+            # The stance's steps; left only to grow a full sample buffer (the step is then
+            # taken again from the same state), so that the inner loop rebinds nothing that
+            # numba would count references of at every step.
             while True:
-                work += 1
-                if work > work_limit:
-                    outcome = STEP_LIMIT
-                    break
-                h = min(h, t_limit - t)
-                err = dop853_step(s, f, h, p, k, s1, f1, rtol, atol)
-                if not err <= 1.0:  # also NaN: an overflowing state is a failed step
-                    h *= step_factor(err) if err == err else 0.2
-                    if h < MIN_STEP:
-                        outcome = INTEGRATION_FAILED
+                full = False
+                while True:
+                    work += 1
+                    if work > work_limit:
+                        outcome = STEP_LIMIT
                         break
-                    continue
-                h_next = h * step_factor(err)
-                dt = h
-                event = -1
-                g0 = guard(GUARD_TAKEOFF, s, p)
-                g1 = guard(GUARD_TAKEOFF, s1, p)
-                # The fall guard compares y with the ground under the CoM at the step's end.
-                p[P_GROUND] = height(edges, ground, s1[0])
-                if s1[1] - p[P_GROUND] <= 0.0:
-                    dt = locate_event(GUARD_FALL, False, s, f, h, s[1] - p[P_GROUND],
-                                      s1[1] - p[P_GROUND], p, k, se, fe)
-                    event = GUARD_FALL
-                if g0 < 0.0 and g1 >= 0.0:
-                    dt_to = locate_event(GUARD_TAKEOFF, True, s, f, h, g0, g1, p, k, se2, fe2)
-                    if event < 0 or dt_to < dt:
-                        dt, event = dt_to, GUARD_TAKEOFF
-                        copy_into(se, se2)
-                        copy_into(fe, fe2)
-                if event >= 0:
-                    copy_into(s1, se)
-                    copy_into(f1, fe)
-                while sampling and i_next * sample_dt <= t + dt:
-                    ts = i_next * sample_dt
-                    state_after(s, f, ts - t, p, k, com, se2)
-                    _legs(ts, com, segs, stance, fx, fy, legs)
-                    buf = _write_sample(buf, n_smp, ts, com, legs, lp, stance, fx, fy,
-                                        front)
-                    n_smp += 1
-                    i_next += 1
-                t += dt
-                copy_into(s, s1)
-                copy_into(f, f1)
-                e = energy(mass, gravity, stiffness, rest, s[1], s[2], s[3], leg_length(s, p))
-                drift = max(drift, abs(e - e0) / e0)
-                h = h_next
-                if event == GUARD_TAKEOFF:
+                    h = min(h, t_limit - t)
+                    err = dop853_step(s, f, h, p, k, s1, f1, rtol, atol)
+                    if not err <= 1.0:  # also NaN: an overflowing state is a failed step
+                        h *= step_factor(err) if err == err else 0.2
+                        if h < MIN_STEP:
+                            outcome = INTEGRATION_FAILED
+                            break
+                        continue
+                    h_next = h * step_factor(err)
+                    dt = h
+                    event = -1
+                    g0 = guard(GUARD_TAKEOFF, s, p)
+                    g1 = guard(GUARD_TAKEOFF, s1, p)
+                    # The fall guard compares y with the ground under the CoM at the step's end.
+                    p[P_GROUND] = height(edges, ground, s1[0])
+                    if s1[1] - p[P_GROUND] <= 0.0:
+                        dt = locate_event(GUARD_FALL, False, s, f, h, s[1] - p[P_GROUND],
+                                          s1[1] - p[P_GROUND], p, k, se, fe)
+                        event = GUARD_FALL
+                    if g0 < 0.0 and g1 >= 0.0:
+                        dt_to = locate_event(GUARD_TAKEOFF, True, s, f, h, g0, g1, p, k, se2, fe2)
+                        if event < 0 or dt_to < dt:
+                            dt, event = dt_to, GUARD_TAKEOFF
+                            copy_into(se, se2)
+                            copy_into(fe, fe2)
+                    if event >= 0:
+                        copy_into(s1, se)
+                        copy_into(f1, fe)
+                    while sampling and i_next * sample_dt <= t + dt:
+                        if n_smp == buf.shape[0]:
+                            full = True
+                            break
+                        ts = i_next * sample_dt
+                        state_after(s, f, ts - t, p, k, com, se2)
+                        _legs(ts, com, segs, stance, fx, fy, legs)
+                        _put_sample(buf, n_smp, ts, com, legs, lp, stance, fx, fy, front)
+                        n_smp += 1
+                        i_next += 1
+                    if full:
+                        work -= 1  # (this step is counted once)
+                        break
+                    t += dt
+                    copy_into(s, s1)
+                    copy_into(f, f1)
+                    e = energy(mass, gravity, stiffness, rest, s[1], s[2], s[3], leg_length(s, p))
+                    drift = max(drift, abs(e - e0) / e0)
+                    h = h_next
+                    if event == GUARD_TAKEOFF:
+                        break
+                    if event == GUARD_FALL:
+                        outcome = FALL
+                        break
+                    if t >= t_limit:
+                        outcome = STANCE_TIMEOUT
+                        break
+                if not full:
                     break
-                if event == GUARD_FALL:
-                    outcome = FALL
-                    break
-                if t >= t_limit:
-                    outcome = STANCE_TIMEOUT
-                    break
+                buf = _grown(buf)
             if outcome >= 0:
                 break
 
