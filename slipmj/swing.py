@@ -91,14 +91,21 @@ def evaluate_segment(seg: np.ndarray, t: float) -> tuple[float, float, float]:
     if kind == SEG_PENDULUM:
         return phi, rate, -seg[_P_W2] * math.sin(phi)
     if kind == SEG_BLEND:
-        tau = t - seg[_B_T0]
-        if tau >= seg[_B_T]:
+        tau, ended = _blend_time(seg, t)
+        if ended:
             return phi, rate, 0.0
-        if tau < 0.0:
-            tau = 0.0
         c3, c4, c5 = seg[_B_C3], seg[_B_C4], seg[_B_C5]
         return phi, rate, tau * (6.0 * c3 + tau * (12.0 * c4 + tau * 20.0 * c5))
     return phi, rate, 0.0
+
+
+@njit(cache=True, _nrt=False)
+def _blend_time(seg: np.ndarray, t: float) -> tuple[float, bool]:
+    """Time into the blend ``seg`` at t (0 before it starts), and whether it has ended."""
+    tau = t - seg[_B_T0]
+    if tau >= seg[_B_T]:
+        return tau, True
+    return (0.0 if tau < 0.0 else tau), False
 
 
 @njit(cache=True, _nrt=False)
@@ -111,11 +118,9 @@ def segment_angle(seg: np.ndarray, t: float) -> tuple[float, float]:
     if kind == SEG_HOLD:
         return seg[1], 0.0
     if kind == SEG_BLEND:
-        tau = t - seg[_B_T0]
-        if tau >= seg[_B_T]:
+        tau, ended = _blend_time(seg, t)
+        if ended:
             return seg[_B_PHI1], 0.0
-        if tau < 0.0:
-            tau = 0.0
         c1, c3, c4, c5 = seg[_B_W0], seg[_B_C3], seg[_B_C4], seg[_B_C5]
         phi = seg[_B_PHI0] + tau * (c1 + tau * tau * (c3 + tau * (c4 + tau * c5)))
         rate = c1 + tau * tau * (3.0 * c3 + tau * (4.0 * c4 + tau * 5.0 * c5))
