@@ -351,14 +351,12 @@ def _batch_inputs(starts: Any, strategy: Strategy, params: ModelParams, terrain:
     """The compiled batch's inputs: (gaits, states, segs, sps, lps); either ``gaits`` has a
     row per point (GaitInit values) or ``states``/``segs`` do (prepared starts). A rule of the
     user's has its GaitInit rows prepared as ``run`` prepares them (its own start kernel)."""
-    if isinstance(starts, np.ndarray) and starts.dtype.kind == "f" \
-            and compiled is not builtin_compiled():
-        starts = [GaitInit(**dict(zip(_GAIT_FIELDS, map(float, row), strict=True)))
-                  for row in _checked_gait_rows(starts)]
     if isinstance(starts, np.ndarray) and starts.dtype.kind == "f":
         gaits = _checked_gait_rows(starts)
-        sps, lps = _gait_kernel_rows(strategy, gaits)
-        return (gaits, np.zeros((0, N_ST)), np.zeros((0, 2, SEG_N)), sps, lps)
+        if compiled is builtin_compiled():
+            sps, lps = _gait_kernel_rows(strategy, gaits)
+            return (gaits, np.zeros((0, N_ST)), np.zeros((0, 2, SEG_N)), sps, lps)
+        starts = [_gait_init(row) for row in gaits]
     preps = [Prepared(s, strategy, params, terrain) for s in starts]
     if not preps:
         return (np.zeros((0, _batch.N_GAIT)), np.zeros((0, N_ST)), np.zeros((0, 2, SEG_N)),
@@ -369,6 +367,11 @@ def _batch_inputs(starts: Any, strategy: Strategy, params: ModelParams, terrain:
 
 
 _GAIT_FIELDS = ("speed", "vy0", "attack_deg", "phi0", "lp0")
+
+
+def _gait_init(row: np.ndarray) -> GaitInit:
+    """The GaitInit of one (5,) row of GaitInit values."""
+    return GaitInit(**dict(zip(_GAIT_FIELDS, map(float, row), strict=True)))
 
 
 def _checked_gait_rows(starts: np.ndarray) -> np.ndarray:
@@ -408,7 +411,7 @@ def _gait_kernel_rows(strategy: Strategy, gaits: np.ndarray) -> tuple[np.ndarray
     asked point by point. The column-wise rows are checked against the strategy's own answer
     on the first and last point."""
     def one(row: np.ndarray) -> tuple[np.ndarray, float]:
-        start = GaitInit(**dict(zip(_GAIT_FIELDS, map(float, row), strict=True)))
+        start = _gait_init(row)
         resolved = strategy.resolved(start)
         lp = resolved.lp0 if strategy.has_pendulum else math.nan
         return np.asarray(strategy.kernel_params(start), dtype=float), float(lp)
@@ -439,16 +442,15 @@ def _batch_chained(gaits, states, segs, sps, lps, strategy, params, settings, te
     if apex_stop:
         raise ParameterError(f"apex_stop needs steps <= {CHUNK_STEPS}")
     if gaits.shape[0]:
-        starts = [GaitInit(**dict(zip(_GAIT_FIELDS, map(float, row), strict=True)))
-                  for row in gaits]
-        preps = [Prepared(s, strategy, params, terrain) for s in starts]
+        preps = [Prepared(_gait_init(row), strategy, params, terrain) for row in gaits]
     else:
         preps = []
+        compiled = for_strategy(strategy)
         for st, sg, sp in zip(states, segs, sps, strict=True):
             q = Prepared.__new__(Prepared)
             q.strategy, q.code, q.sp, q.terrain, q.params = strategy, strategy.code, sp, \
                 terrain, params
-            q.compiled = for_strategy(strategy)
+            q.compiled = compiled
             q.edges = np.ascontiguousarray(terrain.edges, dtype=float)
             q.levels = np.ascontiguousarray(terrain.levels, dtype=float)
             q.state, q.segs = st.copy(), sg.copy()

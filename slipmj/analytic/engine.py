@@ -353,7 +353,7 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
     anything and the rest NaN, ``end`` (N_ST) and ``segs`` (the start's swing motions, which
     become the end's). Returns ``(outcome, max_energy_drift, samples, rows)``: records are
     written only to the first ``rows`` rows (a batch resets only those for its next run: most
-    runs end within a step or two of 100)."""
+    of a sweep's runs end in their first step or two)."""
     vecs, k, mp, hs, p, levs, no_samples = work
     for r in range(min(dirty, steps + 1)):
         for c in range(N_REC):
