@@ -247,9 +247,11 @@ def test_the_exact_hop_ends_backward_and_a_push_dies_out_as_in_the_sweep_run():
 
 
 def test_hops_ended_by_the_backward_rule_are_found(tmp_path):
-    """Sweep point 10580: it slows down into the hop and is ended ``backward`` after 84 steps
-    when rounding takes Vx to -2.5e-15 m/s; the findings count it as a hop lost to that rule,
-    and the reference gait (running) is not."""
+    """Sweep point 10580: it slows down into the hop and is ended ``backward`` after some 85
+    steps, when rounding takes Vx below zero (-5e-16 m/s; at which step depends on the last bits
+    of every event time before: 84 before the touchdown search stopped at Newton's
+    converged iterate); the findings count it as a hop lost to that rule, and the reference
+    gait (running) is not."""
     from slipmj.figures import read_gaits_table
     from slipmj.sweep.findings import _backward_hops
 
@@ -263,4 +265,4 @@ def test_hops_ended_by_the_backward_rule_are_found(tmp_path):
     assert out["count"] >= 1 and 0 in out["points"]  # point 0 is the lost hop
     row = table.column("point").to_pylist().index(0)
     assert table.column("outcome")[row].as_py() == "backward"
-    assert table.column("steps")[row].as_py() == 84
+    assert 80 <= table.column("steps")[row].as_py() < 100

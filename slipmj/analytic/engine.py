@@ -48,6 +48,7 @@ from slipmj.analytic.integrator import (
     WORK_ROWS,
     dop853_step,
     locate_event,
+    next_iterate,
     state_after,
     step_factor,
 )
@@ -233,10 +234,8 @@ def _foot_root(ta: float, tb: float, target: float, vertical: bool, t0: float,
             tb = c
         if value == 0.0 or tb - ta <= EVENT_TIME_TOL:
             break
-        c_new = c - value / rate if rate != 0.0 else 0.5 * (ta + tb)
-        if not (ta < c_new < tb):
-            c_new = 0.5 * (ta + tb)
-        if abs(c_new - c) <= EVENT_TIME_TOL:
+        c_new = next_iterate(c, value, rate, ta, tb)
+        if math.isnan(c_new):
             break
         c = c_new
     return c

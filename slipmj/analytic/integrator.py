@@ -140,11 +140,27 @@ def locate_event(kind: int, rising: bool, s0: np.ndarray, f0: np.ndarray, h: flo
             a = c
         if gc == 0.0 or b - a <= EVENT_TIME_TOL:
             break
-        rate = guard_rate(kind, s_out, f_out, p)
-        c_new = c - gc / rate if rate != 0.0 else 0.5 * (a + b)
-        if not (a < c_new < b):
-            c_new = 0.5 * (a + b)
-        if abs(c_new - c) <= EVENT_TIME_TOL:
-            break  # quadratic convergence: c is already within the tolerance of the root
+        c_new = next_iterate(c, gc, guard_rate(kind, s_out, f_out, p), a, b)
+        if math.isnan(c_new):
+            break
         c = c_new
     return c
+
+
+@njit(cache=True, _nrt=False)
+def next_iterate(c: float, value: float, rate: float, a: float, b: float) -> float:
+    """The next iterate of Newton's method kept inside the bracket (a, b), from c where the
+    function has ``value`` and derivative ``rate`` (bisection where Newton would leave it);
+    NaN once the step is within EVENT_TIME_TOL: c is then that close to the root.
+
+    The converged test comes before the bracket's: at the root a Newton step below rounding
+    lands on c, which is the bracket's end, and bisecting from there only shrank the
+    bracket to the tolerance (some 35 more evaluations) to end no closer to the root."""
+    if rate != 0.0:
+        step = value / rate
+        if abs(step) <= EVENT_TIME_TOL:
+            return math.nan  # quadratic convergence: c is already within the tolerance
+        if a < c - step < b:
+            return c - step
+    mid = 0.5 * (a + b)
+    return math.nan if abs(mid - c) <= EVENT_TIME_TOL else mid
