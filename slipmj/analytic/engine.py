@@ -37,7 +37,6 @@ from slipmj.analytic.dynamics import (
     P_FOOT_X,
     P_FOOT_Y,
     P_GROUND,
-    guard,
     leg_length,
     rhs,
     set_stance_params,
@@ -405,7 +404,10 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
         if stance >= 0:
             # ---- stance of leg `stance`, foot at (x_f, y_f); the other leg swings ----
             fx, fy = p[P_FOOT_X], p[P_FOOT_Y]
-            at_rest = leg_length(s, p) >= rest * (1.0 - AT_REST)
+            # The leg length of the last accepted state, which its takeoff guard and its energy
+            # share (one square root a state).
+            leg = leg_length(s, p)
+            at_rest = leg >= rest * (1.0 - AT_REST)
             if at_rest and (s[0] - fx) * s[2] + (s[1] - fy) * s[3] >= 0.0:
                 outcome = NO_COMPRESSION  # moving away from the foot: the spring cannot load
                 break
@@ -433,8 +435,8 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
                     h_next = h * step_factor(err)
                     dt = h
                     event = -1
-                    g0 = guard(GUARD_TAKEOFF, s, p)
-                    g1 = guard(GUARD_TAKEOFF, s1, p)
+                    leg1 = leg_length(s1, p)
+                    g0, g1 = leg - rest, leg1 - rest  # the takeoff guard (dynamics.guard)
                     # The fall guard compares y with the ground under the CoM at the step's end.
                     p[P_GROUND] = height(edges, ground, s1[0])
                     if s1[1] - p[P_GROUND] <= 0.0:
@@ -450,6 +452,7 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
                     if event >= 0:
                         copy_into(s1, se)
                         copy_into(f1, fe)
+                        leg1 = leg_length(s1, p)
                     while sampling and i_next * sample_dt <= t + dt:
                         if n_smp == buf.shape[0]:
                             full = True
@@ -466,7 +469,8 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
                     t += dt
                     copy_into(s, s1)
                     copy_into(f, f1)
-                    e = energy(mass, gravity, stiffness, rest, s[1], s[2], s[3], leg_length(s, p))
+                    leg = leg1
+                    e = energy(mass, gravity, stiffness, rest, s[1], s[2], s[3], leg)
                     drift = max(drift, abs(e - e0) / e0)
                     h = h_next
                     if event == GUARD_TAKEOFF:
