@@ -223,6 +223,13 @@ def test_findings_report_the_multipliers_find_periodic_gives(hop_sweep, monkeypa
     text = reproduction_markdown(m)
     assert "0.7800, 0.1000+0.2000i, 0.1000-0.2000i (radius 0.780)" in text
     assert "is not part of this slipmj yet" not in text
+    # Newton from the sweep's start may find another orbit than the hop: that orbit's
+    # multipliers are not the hop's, and the table says whose they are.
+    for o in floquet["orbits"]:
+        o.update(apex_vx=0.6875, apex_y=0.9984, stable=False)
+    text = reproduction_markdown(m)
+    assert "another orbit: running, Vx 0.688 m/s, y_a 0.9984 m, unstable; 0.7800" in text
+    assert "its multipliers are that orbit's, not the hop's" in text
 
 
 def test_the_exact_hop_ends_backward_and_a_push_dies_out_as_in_the_sweep_run():

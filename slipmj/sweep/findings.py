@@ -224,6 +224,12 @@ def _floquet(hop, rows: list[int], *, params) -> dict[str, Any]:
     return {"available": True, "orbits": orbits}
 
 
+def _is_the_hop(orbit: dict[str, Any], example: dict[str, Any], eps_v: float) -> bool:
+    """Whether the 1-step orbit Newton found is the gait's hop (Vx within eps_v of 0, apex
+    height within 1e-3 m of the hop's) and not another orbit near its start."""
+    return abs(orbit["apex_vx"]) < eps_v and abs(orbit["apex_y"] - example["apex_y"]) < 1e-3
+
+
 def _slow_running_numbers(gaits, *, params, settings) -> dict[str, Any]:
     """Running gaits slower than RUNNING_SPEED re-run for SETTLE_FACTOR * K steps: how many
     were still on their way to the hop at K steps, and how slow a gait stays running."""
@@ -701,7 +707,9 @@ def _hopping_section(m: Mapping[str, Any]) -> list[str]:
     orbits = {o["point"]: o for o in fl.get("orbits", [])}
     if ex:
         lines += ["", "| point | y_a (m) | l_p (m) | stance (s) | flight (s) | decay per step "
-                  "| find_periodic: multipliers (largest first) |", "|---|---|---|---|---|---|---|"]
+                  "| find_periodic from the sweep start: multipliers (largest first) |",
+                  "|---|---|---|---|---|---|---|"]
+        elsewhere = 0
         for e in ex:
             o = orbits.get(e["point"])
             if o is None:
@@ -712,9 +720,20 @@ def _hopping_section(m: Mapping[str, Any]) -> list[str]:
             else:
                 floq = ", ".join(_complex_text(re, im) for re, im in o["multipliers"]) + \
                     f" (radius {o['spectral_radius']:.3f})"
+                if not _is_the_hop(o, e, h["eps_v"]):
+                    elsewhere += 1
+                    kind = "running" if abs(o["apex_vx"]) >= h["eps_v"] else "in place"
+                    floq = (f"another orbit: {kind}, Vx {o['apex_vx']:.3f} m/s, y_a "
+                            f"{o['apex_y']:.4f} m, {'stable' if o['stable'] else 'unstable'}; "
+                            + floq)
             d = "-" if e["decay_factor"] is None else f"{e['decay_factor']:.4f}"
             lines.append(f"| {e['point']} | {e['apex_y']:.5f} | {e['lp']:.4f} | "
                          f"{e['stance']:.4f} | {e['flight']:.4f} | {d} | {floq} |")
+        if elsewhere:
+            lines += ["", f"Newton (`find_periodic`) starts from the sweep's first touchdown, "
+                      f"not from the hop: for {elsewhere} of these gaits it converged to "
+                      "another 1-step orbit (its multipliers are that orbit's, not the "
+                      "hop's)."]
         if not fl.get("available"):
             lines += ["", "Floquet multipliers: `slipmj.stability.find_periodic` is not part of "
                       "this slipmj yet; once it is, `slipmj reproduce` fills the last column "
