@@ -11,6 +11,7 @@ from numba import njit
 
 from slipmj.analytic import engine
 from slipmj.analytic.batch import gait_start
+from slipmj.analytic.integrator import EVENT_TIME_TOL
 from slipmj.params import ModelParams, RunSettings
 from slipmj.strategies import FixedAttack, Retraction, SpeedFeedback, check
 from slipmj.strategies.base import N_H, N_MP
@@ -21,16 +22,22 @@ from slipmj.swing import SEG_N, evaluate_segment, pendulum_segment
 G, REST = 9.81, 1.0
 
 
+def _random_flight(rng) -> tuple[np.ndarray, np.ndarray]:
+    """A flight's start (x, y, vx, vy) and a front leg's pendulum swing, drawn at random."""
+    com0 = np.array([0.0, rng.uniform(0.85, 1.05), rng.uniform(0.5, 5.0),
+                     rng.uniform(0.05, 1.5)])
+    seg = pendulum_segment(rng.uniform(-0.6, 0.6), rng.uniform(-8.0, 8.0),
+                           rng.uniform(0.1, 0.25), G, 0.0)
+    return com0, seg
+
+
 def test_a_sure_side_is_the_side_the_foot_is_on():
     """Random flights and swings: whenever _foot_side is sure, _foot's own height (the value
     the scan would compare) is on that side of the ground, to the bit."""
     rng = np.random.default_rng(11)
     sure = 0
     for _ in range(300):
-        com0 = np.array([0.0, rng.uniform(0.85, 1.05), rng.uniform(0.5, 5.0),
-                         rng.uniform(0.05, 1.5)])
-        seg = pendulum_segment(rng.uniform(-0.6, 0.6), rng.uniform(-8.0, 8.0),
-                               rng.uniform(0.1, 0.25), G, 0.0)
+        com0, seg = _random_flight(rng)
         level = rng.uniform(-0.05, 0.05)
         t_known = rng.uniform(0.0, 0.2)
         phi_k, rate_k, _ = evaluate_segment(seg, t_known)
@@ -123,3 +130,36 @@ def test_the_shortcut_is_sure_only_with_a_margin():
     assert engine._foot_side(0.0, 0.0, com0, seg, G, REST, -1e-6, 0.0, 0.0, 0.0) == 1
     assert engine._foot_side(0.0, 0.0, com0, seg, G, REST, 1e-6, 0.0, 0.0, 0.0) == -1
     assert math.isfinite(engine.SIDE_MARGIN) and engine.SIDE_MARGIN > 0
+
+
+def test_a_touchdown_is_found_in_a_few_foot_evaluations(monkeypatch):
+    """Random flights and swings: the landing time is the root to the tolerance, found in
+    Newton's handful of evaluations of the foot (the search once bisected on after
+    converging: up to 38 evaluations a landing on these flights, 14 on average on the grid)."""
+    calls = []
+    foot = engine._foot
+
+    def counted(*args):
+        calls.append(args[0])
+        return foot(*args)
+
+    rng = np.random.default_rng(5)
+    worst = landings = 0
+    for _ in range(200):
+        com0, seg = _random_flight(rng)
+        ts = np.arange(0.0, 1.0, 0.01)
+        ys = np.array([foot(t, 0.0, com0, seg, G, REST)[1] for t in ts])
+        below = np.flatnonzero((ys[:-1] > 0.0) & (ys[1:] <= 0.0))
+        if below.size == 0:
+            continue
+        ta, tb = ts[below[0]], ts[below[0] + 1]
+        calls.clear()
+        monkeypatch.setattr(engine, "_foot", counted)
+        t = engine._foot_root.py_func(ta, tb, 0.0, True, 0.0, com0, seg, G, REST)
+        monkeypatch.undo()
+        worst = max(worst, len(calls))
+        landings += 1
+        _, y, _, vy, _, _ = foot(t, 0.0, com0, seg, G, REST)
+        assert ta <= t <= tb
+        assert abs(y) <= abs(vy) * EVENT_TIME_TOL + 1e-15  # within the tolerance in time
+    assert landings > 100 and worst <= 9

@@ -20,7 +20,6 @@ from slipmj.analytic.dynamics import (
     stance_params,
 )
 from slipmj.analytic.integrator import (
-    EVENT_TIME_TOL,
     WORK_ROWS,
     dop853_step,
     locate_event,
@@ -131,41 +130,3 @@ def test_a_converged_newton_step_ends_the_root_search():
     assert next_iterate(c, 1e-3, 0.5, a, c) == 0.5 * (a + c)  # would leave: bisect
     assert next_iterate(c, 1e-3, 0.0, a, c) == 0.5 * (a + c)  # no slope: bisect
 
-
-def test_a_touchdown_is_found_in_a_few_foot_evaluations(monkeypatch):
-    """Random flights and swings: the landing time is the root to the tolerance, found in
-    Newton's handful of evaluations of the foot (the search once bisected on after
-    converging, some 40 evaluations a landing)."""
-    from slipmj.analytic import engine
-    from slipmj.swing import pendulum_segment
-
-    g, rest = 9.81, 1.0
-    calls = []
-    foot = engine._foot
-
-    def counted(*args):
-        calls.append(args[0])
-        return foot(*args)
-
-    rng = np.random.default_rng(5)
-    worst = 0
-    for _ in range(200):
-        com0 = np.array([0.0, rng.uniform(0.9, 1.1), rng.uniform(0.5, 4.0),
-                         rng.uniform(0.1, 1.5)])
-        seg = pendulum_segment(rng.uniform(-0.6, 0.6), rng.uniform(-6.0, 6.0),
-                               rng.uniform(0.1, 0.25), g, 0.0)
-        ts = np.arange(0.0, 1.0, 0.01)
-        ys = np.array([foot(t, 0.0, com0, seg, g, rest)[1] for t in ts])
-        below = np.flatnonzero((ys[:-1] > 0.0) & (ys[1:] <= 0.0))
-        if below.size == 0:
-            continue
-        ta, tb = ts[below[0]], ts[below[0] + 1]
-        calls.clear()
-        monkeypatch.setattr(engine, "_foot", counted)
-        t = engine._foot_root.py_func(ta, tb, 0.0, True, 0.0, com0, seg, g, rest)
-        monkeypatch.undo()
-        worst = max(worst, len(calls))
-        _, y, _, vy, _, _ = foot(t, 0.0, com0, seg, g, rest)
-        assert ta <= t <= tb
-        assert abs(y) <= abs(vy) * EVENT_TIME_TOL + 1e-15  # within the tolerance in time
-    assert 0 < worst <= 9
