@@ -42,9 +42,19 @@ def test_local_map_keeps_the_items_order():
 
 def test_workers_that_keep_dying_stop_the_sweep_with_an_error():
     pool = LocalWorkers(2)
-    with pytest.raises(ChildProcessError, match=f"died {WORKER_DEATHS + 1} times.*rerun"):
+    with pytest.raises(ChildProcessError, match=f"died {WORKER_DEATHS + 1} times.*shards.*"
+                       "kept: rerun the same command to continue"):
         with pool.results(_die, [0, 1, 2], lambda i: {"x": i}, name="t") as results:
             list(results)
+
+
+def test_a_map_whose_workers_keep_dying_says_nothing_is_kept():
+    """A map (comparisons, validation) keeps no shards: its error does not promise that a
+    rerun continues where it stopped."""
+    with pytest.raises(ChildProcessError, match=f"died {WORKER_DEATHS + 1} times.*tasks.*"
+                       "nothing of this run is kept: rerun the command") as err:
+        LocalWorkers(2).map(_die, [0, 1, 2])
+    assert "continue" not in str(err.value)
 
 
 def _start(tmp_path):

@@ -60,20 +60,23 @@ class LocalWorkers:
         items = list(items)
         out: list = [None] * len(items)
         with self.results(_call, list(range(len(items))),
-                          lambda i: {"fn": fn, "item": items[i]}, name="map") as results:
+                          lambda i: {"fn": fn, "item": items[i]}, name="map",
+                          kept=False) as results:
             for i, value in results:
                 out[i] = value
         return out
 
     @contextlib.contextmanager
-    def results(self, task: Callable, todo: list[int], kwargs_of: KwargsOf, *, name: str
-                ) -> Iterator[Results]:
-        shards = self._run(task, todo, kwargs_of)
+    def results(self, task: Callable, todo: list[int], kwargs_of: KwargsOf, *, name: str,
+                kept: bool = True) -> Iterator[Results]:
+        shards = self._run(task, todo, kwargs_of, kept=kept)
         with contextlib.closing(shards):
             next(shards)  # the workers start now, before any other thread (a progress bar's)
             yield shards
 
-    def _run(self, task: Callable, todo: list[int], kwargs_of: KwargsOf):
+    def _run(self, task: Callable, todo: list[int], kwargs_of: KwargsOf, *, kept: bool):
+        """Run ``task`` for every shard of ``todo``; ``kept``: the caller keeps what finished
+        (a sweep's shards on disk), which a rerun then skips, unlike a map's results."""
         pending = collections.deque(todo)
         running: dict[Any, int] = {}  # future: shard
         deaths = 0
@@ -105,11 +108,14 @@ class LocalWorkers:
                     deaths += 1
                     lost = sorted(running.values())
                     if deaths > WORKER_DEATHS:
+                        what = "shards" if kept else "tasks"
+                        after = ("the shards written so far are kept: rerun the same command "
+                                 "to continue" if kept else "nothing of this run is kept: "
+                                 "rerun the command")
                         raise ChildProcessError(
-                            f"sweep worker processes died {deaths} times (the last time "
-                            f"running shards {_shard_list(lost)}); the shards written so far "
-                            f"are kept: rerun the same command to continue, with fewer "
-                            f"--workers if they ran out of memory") from None
+                            f"worker processes died {deaths} times (the last time running "
+                            f"{what} {_shard_list(lost)}); {after}, with fewer --workers if "
+                            f"they ran out of memory") from None
                     pending.extendleft(reversed(lost))  # rerun first, in order
                     running.clear()
 
