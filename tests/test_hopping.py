@@ -192,24 +192,28 @@ def test_a_sweep_without_the_kind_column_gets_it(hop_sweep, tmp_path):
 
 
 def test_findings_report_the_multipliers_find_periodic_gives(hop_sweep, monkeypatch):
-    """The hook to slipmj.stability.find_periodic: each example gait's start goes in, its
-    orbit's multipliers come out in REPRODUCTION.md (a stand-in module plays find_periodic)."""
+    """The hook to slipmj.stability.find_periodic: each example gait's closed-form hop, pushed
+    forward by NEWTON_PUSH, goes in with the gait's rule, its orbit's multipliers come out in
+    REPRODUCTION.md (a stand-in module plays find_periodic and finds the hop)."""
     import sys
     import types
 
-    from slipmj.sweep.findings import measure, reproduction_markdown
+    from slipmj.sweep.findings import NEWTON_PUSH, measure, reproduction_markdown
 
     calls = []
 
     class Orbit:
+        def __init__(self, apex_y):
+            self.apex_y = apex_y
+
         def to_dict(self):
-            return {"n": 1, "apex_vx": 0.0, "apex_y": 1.02, "spectral_radius": 0.78,
+            return {"n": 1, "apex_vx": 0.0, "apex_y": self.apex_y, "spectral_radius": 0.78,
                     "stable": True, "multipliers": [[0.78, 0.0], [0.1, 0.2], [0.1, -0.2]],
                     "converged": True, "residual": 1e-12, "state": {}}
 
     def find_periodic(start, strategy=None, *, n=1, params=None):
-        calls.append((start, n))
-        return Orbit()
+        calls.append((start, strategy, n))
+        return Orbit(start.y + 0.5 * start.vx ** 2 / ModelParams().gravity)  # the hop's y_a
 
     fake = types.ModuleType("slipmj.stability")
     fake.find_periodic = find_periodic
@@ -217,14 +221,20 @@ def test_findings_report_the_multipliers_find_periodic_gives(hop_sweep, monkeypa
     m = measure(hop_sweep, stride_sample=2)
     floquet = m["hopping"]["floquet"]
     assert floquet["available"] and len(floquet["orbits"]) == m["hopping"]["count"]
-    assert all(n == 1 for _, n in calls)
-    assert GaitInit(**HOP_START) in [start for start, _ in calls]
+    assert all(n == 1 and start.phase == "flight" and start.vx == NEWTON_PUSH
+               for start, _, n in calls)
+    hop = hopping_orbit(GaitInit(**HOP_START), ModelParams())
+    assert any(start.y == pytest.approx(hop.apex_y - 0.5 * NEWTON_PUSH ** 2 / 9.81, abs=1e-12)
+               and rule.vy_ref == HOP_START["vy0"] and rule.lp0 == HOP_START["lp0"]
+               for start, rule, _ in calls)
     assert "state" not in floquet["orbits"][0]
     text = reproduction_markdown(m)
     assert "0.7800, 0.1000+0.2000i, 0.1000-0.2000i (radius 0.780)" in text
     assert "is not part of this slipmj yet" not in text
-    # Newton from the sweep's start may find another orbit than the hop: that orbit's
-    # multipliers are not the hop's, and the table says whose they are.
+    assert "Two independent measures of the forward-speed mode agree" in text
+    assert "another orbit" not in text
+    # Newton may find another orbit than the hop: that orbit's multipliers are not the
+    # hop's, and the table says whose they are.
     for o in floquet["orbits"]:
         o.update(apex_vx=0.6875, apex_y=0.9984, stable=False)
     text = reproduction_markdown(m)
@@ -273,3 +283,24 @@ def test_hops_ended_by_the_backward_rule_are_found(tmp_path):
     row = table.column("point").to_pylist().index(0)
     assert table.column("outcome")[row].as_py() == "backward"
     assert 80 <= table.column("steps")[row].as_py() < 100
+
+
+def test_newton_on_the_pushed_hop_finds_the_decay_factor_as_its_multiplier():
+    """Two independent measures of the hop's forward-speed mode: Newton's finite-difference
+    Jacobian at the orbit (find_periodic from the hop pushed by NEWTON_PUSH) and the decay of
+    a small push over many steps (a fit of ln Vx)."""
+    from slipmj import Pendulum
+    from slipmj.stability import find_periodic
+    from slipmj.sweep.findings import NEWTON_PUSH
+
+    params = ModelParams()
+    init = GaitInit(**HOP_START)
+    hop = hopping_orbit(init, params)
+    rule = Pendulum(lp0=init.lp0, vy_ref=init.vy0)
+    orbit = find_periodic(hop.apex_state(params, NEWTON_PUSH), rule, n=1, params=params)
+    assert orbit.converged and abs(orbit.to_dict()["apex_vx"]) < 1e-9
+    assert orbit.to_dict()["apex_y"] == pytest.approx(hop.apex_y, abs=1e-9)
+    pushed = simulate(hop.apex_state(params, 1e-6), rule, steps=200).column("apex_vx")
+    decay = decay_factor(pushed, high=1e-6)
+    assert orbit.spectral_radius == pytest.approx(decay, abs=1e-3)
+    assert orbit.stable

@@ -151,7 +151,7 @@ def _hopping_numbers(hop, *, params, settings) -> dict[str, Any]:
         {"point": int(hop["point"][r]), "apex_y": orbits[r].apex_y, "lp": orbits[r].lp,
          "stance": orbits[r].stance, "flight": orbits[r].flight, "decay_factor": decay[r]}
         for r in rows]
-    out["floquet"] = _floquet(hop, rows, params=params)
+    out["floquet"] = _floquet(hop, rows, [orbits[r] for r in rows], params=params)
     out["pushed"] = _pushed_hop(hop, rows[0], decay[rows[0]], params=params, settings=settings)
     return out
 
@@ -209,19 +209,27 @@ def _placement_ratio(run, rest_length: float) -> float | None:
     return float(np.median(ratios)) if ratios else None
 
 
-def _floquet(hop, rows: list[int], *, params) -> dict[str, Any]:
-    """The 1-step orbit and multipliers ``slipmj.stability.find_periodic`` finds from the
-    sweep's start of each hopping gait in ``rows``."""
+NEWTON_PUSH = 1e-3  # m/s, the forward speed of Newton's start on a hop (from 1e-4 it did not
+# converge on the report's gaits: the chart's Vx, set by the energy, is singular at Vx = 0)
+
+
+def _floquet(hop, rows: list[int], hops: list, *, params) -> dict[str, Any]:
+    """The 1-step orbit and multipliers ``slipmj.stability.find_periodic`` finds from each
+    hopping gait's closed-form hop (``hops``, of the gaits in ``rows``), pushed forward by
+    NEWTON_PUSH, under the gait's rule."""
     try:
         from slipmj.stability import find_periodic
     except ImportError:
         return {"available": False}
     orbits = []
-    for r in rows:
-        orbit = find_periodic(start_of(hop, r), n=1, params=params).to_dict()
+    for r, closed_form in zip(rows, hops, strict=True):
+        init = start_of(hop, r)
+        orbit = find_periodic(closed_form.apex_state(params, NEWTON_PUSH),
+                              Pendulum(lp0=init.lp0, vy_ref=init.vy0), n=1,
+                              params=params).to_dict()
         orbit.pop("state", None)
         orbits.append({"point": int(hop["point"][r]), **orbit})
-    return {"available": True, "orbits": orbits}
+    return {"available": True, "push": NEWTON_PUSH, "orbits": orbits}
 
 
 def _is_the_hop(orbit: dict[str, Any], example: dict[str, Any], eps_v: float) -> bool:
@@ -706,10 +714,12 @@ def _hopping_section(m: Mapping[str, Any]) -> list[str]:
     fl = h.get("floquet") or {}
     orbits = {o["point"]: o for o in fl.get("orbits", [])}
     if ex:
+        push = fl.get("push")
+        start = "" if push is None else f" from the hop pushed by {push:g} m/s"
         lines += ["", "| point | y_a (m) | l_p (m) | stance (s) | flight (s) | decay per step "
-                  "| find_periodic from the sweep start: multipliers (largest first) |",
+                  f"| find_periodic{start}: multipliers (largest first) |",
                   "|---|---|---|---|---|---|---|"]
-        elsewhere = 0
+        elsewhere, gaps = 0, []
         for e in ex:
             o = orbits.get(e["point"])
             if o is None:
@@ -726,14 +736,21 @@ def _hopping_section(m: Mapping[str, Any]) -> list[str]:
                     floq = (f"another orbit: {kind}, Vx {o['apex_vx']:.3f} m/s, y_a "
                             f"{o['apex_y']:.4f} m, {'stable' if o['stable'] else 'unstable'}; "
                             + floq)
+                elif e["decay_factor"] is not None:
+                    gaps.append(abs(o["multipliers"][0][0] - e["decay_factor"]))
             d = "-" if e["decay_factor"] is None else f"{e['decay_factor']:.4f}"
             lines.append(f"| {e['point']} | {e['apex_y']:.5f} | {e['lp']:.4f} | "
                          f"{e['stance']:.4f} | {e['flight']:.4f} | {d} | {floq} |")
+        if gaps:
+            lines += ["", f"Two independent measures of the forward-speed mode agree: where "
+                      f"Newton converged on the hop ({len(gaps)} of {len(ex)} gaits), its "
+                      "largest multiplier (finite differences of the apex map at the orbit) "
+                      "is the decay factor the sweep run showed on its way in (a fit of "
+                      f"ln Vx over many steps) within {max(gaps):.1e}.", ""]
         if elsewhere:
-            lines += ["", f"Newton (`find_periodic`) starts from the sweep's first touchdown, "
-                      f"not from the hop: for {elsewhere} of these gaits it converged to "
+            lines += ["", f"For {elsewhere} of these gaits Newton (`find_periodic`) converged to "
                       "another 1-step orbit (its multipliers are that orbit's, not the "
-                      "hop's)."]
+                      "hop's).", ""]
         if not fl.get("available"):
             lines += ["", "Floquet multipliers: `slipmj.stability.find_periodic` is not part of "
                       "this slipmj yet; once it is, `slipmj reproduce` fills the last column "
