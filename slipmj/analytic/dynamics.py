@@ -73,10 +73,17 @@ def leg_length(s: np.ndarray, p: np.ndarray) -> float:
 
 
 @njit(cache=True, _nrt=False)
+def takeoff_guard(length: float, p: np.ndarray) -> float:
+    """The takeoff guard of a stance state whose leg is ``length`` long (the stance loop
+    computes the length once a state, for the guard and the energy)."""
+    return length - p[P_REST]
+
+
+@njit(cache=True, _nrt=False)
 def guard(kind: int, s: np.ndarray, p: np.ndarray) -> float:
     """Value of stance guard ``kind`` (a ``GUARD_*``) at state ``s``."""
     if kind == GUARD_TAKEOFF:
-        return leg_length(s, p) - p[P_REST]
+        return takeoff_guard(leg_length(s, p), p)
     return s[1] - p[P_GROUND]
 
 

@@ -40,6 +40,7 @@ from slipmj.analytic.dynamics import (
     leg_length,
     rhs,
     set_stance_params,
+    takeoff_guard,
 )
 from slipmj.analytic.ground import cell, com_landing_time, height
 from slipmj.analytic.integrator import (
@@ -212,6 +213,20 @@ def _foot_side(t: float, t0: float, com0: np.ndarray, seg: np.ndarray, g: float,
     if y - rest * c_min - level < -SIDE_MARGIN:
         return -1
     return 0
+
+
+@njit(cache=True, _nrt=False)
+def _scan_start(ta: float, t0: float, com0: np.ndarray, seg: np.ndarray, g: float, rest: float,
+                edges: np.ndarray, ground: np.ndarray) -> tuple[float, float, float, int, bool]:
+    """Where the touchdown scan starts at ta with the front leg on the motion ``seg``: its
+    interval (TD_SCAN_MAX, or less so that the leg swings at most TD_SCAN_ANGLE in one), the
+    leg's (phi, phi') there, the foot's ground cell and whether the foot is above it (a foot
+    below ground lands only once it has come back above)."""
+    rate = segment_max_rate(seg)
+    scan = TD_SCAN_MAX if rate * TD_SCAN_MAX <= TD_SCAN_ANGLE else TD_SCAN_ANGLE / rate
+    xa, ya, _, _, phi, phidot = _foot(ta, t0, com0, seg, g, rest)
+    ca = cell(edges, xa)
+    return scan, phi, phidot, ca, ya - ground[ca] > 0.0
 
 
 @njit(cache=True, _nrt=False)
@@ -436,7 +451,7 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
                     dt = h
                     event = -1
                     leg1 = leg_length(s1, p)
-                    g0, g1 = leg - rest, leg1 - rest  # the takeoff guard (dynamics.guard)
+                    g0, g1 = takeoff_guard(leg, p), takeoff_guard(leg1, p)
                     # The fall guard compares y with the ground under the CoM at the step's end.
                     p[P_GROUND] = height(edges, ground, s1[0])
                     if s1[1] - p[P_GROUND] <= 0.0:
@@ -519,14 +534,11 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
                 lev[0] = lev_next[0]
         t_ground = com_landing_time(t, com0[0], com0[1], com0[2], com0[3], gravity, edges,
                                     lev_next if footfalls else levels)
-        rate = segment_max_rate(segs[front])
-        scan = TD_SCAN_MAX if rate * TD_SCAN_MAX <= TD_SCAN_ANGLE else TD_SCAN_ANGLE / rate
         seg = segs[front]
         ta = t
-        xa, ya, _, _, phi_k, rate_k = _foot(ta, flight_t0, com0, seg, gravity, rest)
+        scan, phi_k, rate_k, ca, clear = _scan_start(ta, flight_t0, com0, seg, gravity, rest,
+                                                     edges, ground)
         t_k = ta
-        ca = cell(edges, xa)
-        clear = ya - ground[ca] > 0.0
         t_event = t_ground
         landed = False
         tripped = False
@@ -621,13 +633,10 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
             lp = apex_segments(code, sp, mp, hs, segs[front], segs[1 - front])
             if row >= 0:
                 rec[row, REC_LP] = lp
-            rate = segment_max_rate(seg)
-            scan = TD_SCAN_MAX if rate * TD_SCAN_MAX <= TD_SCAN_ANGLE else \
-                TD_SCAN_ANGLE / rate
-            xa, ya, _, _, phi_k, rate_k = _foot(ta, flight_t0, com0, seg, gravity, rest)
+            # (a foot the new motion puts below ground passes through it, as after takeoff)
+            scan, phi_k, rate_k, ca, clear = _scan_start(ta, flight_t0, com0, seg, gravity,
+                                                         rest, edges, ground)
             t_k = ta
-            ca = cell(edges, xa)
-            clear = ya - ground[ca] > 0.0  # a foot put below ground passes through it
             work -= 1  # (the scan goes on with this scan point, counted once)
         t_end = t_event
         if flight_t0 <= t_apex <= t_event:
