@@ -224,7 +224,8 @@ def test_findings_report_the_multipliers_find_periodic_gives(hop_sweep, monkeypa
     assert all(n == 1 and start.phase == "flight" and start.vx == NEWTON_PUSH
                for start, _, n in calls)
     hop = hopping_orbit(GaitInit(**HOP_START), ModelParams())
-    assert any(start.y == pytest.approx(hop.apex_y - 0.5 * NEWTON_PUSH ** 2 / 9.81, abs=1e-12)
+    g = ModelParams().gravity
+    assert any(start.y == pytest.approx(hop.apex_y - 0.5 * NEWTON_PUSH ** 2 / g, abs=1e-12)
                and rule.vy_ref == HOP_START["vy0"] and rule.lp0 == HOP_START["lp0"]
                for start, rule, _ in calls)
     assert "state" not in floquet["orbits"][0]

@@ -110,7 +110,7 @@ def _hopping_numbers(hop, *, params, settings) -> dict[str, Any]:
     """The gaits hopping in place: their closed-form orbit, their approach to it re-run for
     HOP_STEPS steps, and the Floquet multipliers of those in the hopping figure."""
     count = len(hop["n"])
-    out: dict[str, Any] = {"count": count, "eps_v": settings.eps_v}
+    out: dict[str, Any] = {"count": count, "eps_v": settings.eps_v, "eps_y": settings.eps_y}
     if not count:
         return out
     orbits = [hopping_orbit(start_of(hop, r), params) for r in range(count)]
@@ -166,7 +166,7 @@ def _pushed_hop(hop, row: int, sweep_decay: float | None, *, params, settings
     hop's own decay factor, to compare with the sweep run's approach (``sweep_decay``)."""
     init = start_of(hop, row)
     orbit = hopping_orbit(init, params)
-    strategy = Pendulum(lp0=init.lp0, vy_ref=init.vy0)
+    strategy = Pendulum().resolved(init)  # the rule the sweep ran the gait with
     exact = simulate(orbit.apex_state(params), strategy, params=params, settings=settings)
     pushed = simulate(orbit.apex_state(params, PUSH), strategy, steps=HOP_STEPS,
                       params=params, settings=settings)
@@ -225,17 +225,19 @@ def _floquet(hop, rows: list[int], hops: list, *, params) -> dict[str, Any]:
     for r, closed_form in zip(rows, hops, strict=True):
         init = start_of(hop, r)
         orbit = find_periodic(closed_form.apex_state(params, NEWTON_PUSH),
-                              Pendulum(lp0=init.lp0, vy_ref=init.vy0), n=1,
-                              params=params).to_dict()
+                              Pendulum().resolved(init), n=1, params=params).to_dict()
         orbit.pop("state", None)
         orbits.append({"point": int(hop["point"][r]), **orbit})
     return {"available": True, "push": NEWTON_PUSH, "orbits": orbits}
 
 
-def _is_the_hop(orbit: dict[str, Any], example: dict[str, Any], eps_v: float) -> bool:
-    """Whether the 1-step orbit Newton found is the gait's hop (Vx within eps_v of 0, apex
-    height within 1e-3 m of the hop's) and not another orbit near its start."""
-    return abs(orbit["apex_vx"]) < eps_v and abs(orbit["apex_y"] - example["apex_y"]) < 1e-3
+def _is_the_hop(orbit: dict[str, Any], example: dict[str, Any], hopping: dict[str, Any]
+                ) -> bool:
+    """Whether the 1-step orbit Newton found is the gait's hop and not another orbit: equal
+    as the Fig. 2 test counts apexes equal (Vx within eps_v of 0, apex height within eps_y of
+    the hop's)."""
+    return (abs(orbit["apex_vx"]) < hopping["eps_v"]
+            and abs(orbit["apex_y"] - example["apex_y"]) < hopping["eps_y"])
 
 
 def _slow_running_numbers(gaits, *, params, settings) -> dict[str, Any]:
@@ -730,7 +732,7 @@ def _hopping_section(m: Mapping[str, Any]) -> list[str]:
             else:
                 floq = ", ".join(_complex_text(re, im) for re, im in o["multipliers"]) + \
                     f" (radius {o['spectral_radius']:.3f})"
-                if not _is_the_hop(o, e, h["eps_v"]):
+                if not _is_the_hop(o, e, h):
                     elsewhere += 1
                     kind = "running" if abs(o["apex_vx"]) >= h["eps_v"] else "in place"
                     floq = (f"another orbit: {kind}, Vx {o['apex_vx']:.3f} m/s, y_a "
