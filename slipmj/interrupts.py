@@ -83,10 +83,17 @@ def on_stop_signal(signum: int, _frame) -> None:
         if _Hold.dropped is None:  # raised meanwhile by other means
             return
     _Hold.received = _Hold.received or signum
+    if not _held(signum):
+        raise stop_error(signum)
+
+
+def _held(signum: int) -> bool:
+    """Note ``signum`` for the open hold's end to raise, if a hold is open and numba is not
+    compiling (a compilation stays interruptible); whether it was noted."""
     if _Hold.depth and not _Hold.compiling.depth:
         _Hold.held = _Hold.held or signum
-        return
-    raise stop_error(signum)
+        return True
+    return False
 
 
 def stop_received() -> int | None:
@@ -195,8 +202,7 @@ def _raise_again_later(previous: Callable, unraisable) -> None:
             previous(unraisable)
         return
     signum = int(getattr(err, "signum", signal.SIGINT))
-    if _Hold.depth and not _Hold.compiling.depth:
-        _Hold.held = _Hold.held or signum
+    if _held(signum):
         return
     _Hold.dropped = signum
     # Not from here: the handler would run at once, inside this hook, and be dropped again. A
