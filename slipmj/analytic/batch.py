@@ -98,7 +98,7 @@ def run_range(gaits: np.ndarray, states: np.ndarray, segs: np.ndarray, sps: np.n
     n = gaits.shape[0] if gaits.shape[0] > 0 else states.shape[0]
     state = np.empty(N_ST)
     work = new_workspace()  # (one for all the runs: allocations would cost more than a run)
-    _vecs, _k, mp, hs, _p, _levs, _none = work
+    _vecs, _k, mp, hs, _p, _levs, _io, _buf, _none = work
     rec = np.empty((steps + 1, N_REC))
     dirty = steps + 1  # rows of rec the last run may have written
     kept_rows = np.empty(16, np.int64)

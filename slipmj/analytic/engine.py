@@ -30,39 +30,65 @@ import numpy as np
 from numba import njit
 
 from slipmj.analytic.dynamics import (
-    GUARD_FALL,
-    GUARD_TAKEOFF,
     N_PARAM,
     N_STATE,
     P_FOOT_X,
     P_FOOT_Y,
-    P_GROUND,
     leg_length,
     rhs,
     set_stance_params,
-    takeoff_guard,
 )
 from slipmj.analytic.ground import cell, com_landing_time, height
 from slipmj.analytic.integrator import (
     EVENT_TIME_TOL,
     WORK_ROWS,
+    copy_into,
     dop853_step,
-    locate_event,
     next_iterate,
     state_after,
-    step_factor,
+)
+from slipmj.analytic.stance import (
+    FAILED,
+    IO_DRIFT,
+    IO_DT,
+    IO_E0,
+    IO_END,
+    IO_FRONT,
+    IO_H,
+    IO_I_NEXT,
+    IO_LEG,
+    IO_LP,
+    IO_N_SMP,
+    IO_OUTCOME,
+    IO_ROWS,
+    IO_STANCE,
+    IO_T,
+    IO_T_LIMIT,
+    IO_WORK,
+    N_IO,
+    N_W,
+    REJECTED,
+    STANCE_GOES_ON,
+    W_COM,
+    W_COM0,
+    W_F,
+    W_F1,
+    W_LEGS,
+    W_S,
+    W_S1,
+    W_SE2,
+    next_step,
+    step_accepted,
+    step_taken,
 )
 from slipmj.control import takeoff_map
 from slipmj.mechanics import energy, foot_x
 from slipmj.outcomes import (
     BACKWARD,
     COMPLETED,
-    FALL,
-    INTEGRATION_FAILED,
     NO_APEX,
     NO_COMPRESSION,
     NO_TOUCHDOWN,
-    STANCE_TIMEOUT,
     STEP_LIMIT,
     TRIP,
 )
@@ -99,7 +125,6 @@ PHASE_STANCE, PHASE_FLIGHT = 0.0, 1.0
 # ST_LEG: the stance leg in stance, the front leg (the one that lands next) in flight.
 
 INITIAL_STEP = 1e-3  # s, first trial step; the error control adapts it at once
-MIN_STEP = 1e-14     # s, below this the integration has failed
 TD_SCAN_MAX = 1e-2   # s, longest interval between two looks at the front foot's height
 TD_SCAN_ANGLE = 0.1  # rad, most the front leg may swing between two looks
 AT_REST = 1e-9       # relative: a stance leg this close to l0 has just landed
@@ -117,15 +142,6 @@ def _legs(t: float, com: np.ndarray, segs: np.ndarray, stance: int, foot_x: floa
             phi, rate = segment_angle(segs[leg], t)
         out[2 * leg] = phi
         out[2 * leg + 1] = rate
-
-
-@njit(cache=True, _nrt=False)
-def copy_into(dst: np.ndarray, src: np.ndarray, at: int = 0) -> None:
-    """dst[at:at + len(src)] = src, element by element. A slice assignment checks for overlap
-    and counts references (several times per integrator step), and compiles a shape check
-    with a formatted error message: seconds of numba's time for each engine built."""
-    for i in range(src.shape[0]):
-        dst[at + i] = src[i]
 
 
 @njit(cache=True, _nrt=False)
@@ -256,23 +272,77 @@ def _foot_root(ta: float, tb: float, target: float, vertical: bool, t0: float,
 
 
 @njit(cache=True)
-def _write_sample(buf: np.ndarray, n: int, t: float, com: np.ndarray, legs: np.ndarray,
-                  lp: float, stance: int, foot_x: float, foot_y: float,
-                  front: int) -> np.ndarray:
-    """Append one sample row (growing ``buf`` when full); returns the buffer."""
-    if n == buf.shape[0]:
-        buf = _grown(buf)
-    _put_sample(buf, n, t, com, legs, lp, stance, foot_x, foot_y, front)
-    return buf
+def swing_decision(wanted: int, code: int, sp: np.ndarray, mp: np.ndarray, hs: np.ndarray,
+                   segs: np.ndarray, io: np.ndarray) -> None:
+    """What a run that yielded TAKEOFF_WANTED or APEX_WANTED asks for: strategy ``code``'s new
+    motions into ``segs`` (the front leg's is ``segs[io[IO_FRONT]]``) and its l_p into io."""
+    front = int(io[IO_FRONT])
+    if wanted == TAKEOFF_WANTED:
+        io[IO_LP] = takeoff_segments(code, sp, mp, hs, segs[front], segs[1 - front])
+    else:
+        io[IO_LP] = apex_segments(code, sp, mp, hs, segs[front], segs[1 - front])
 
 
 @njit(cache=True)
-def _grown(buf: np.ndarray) -> np.ndarray:
-    """The sample buffer with room for more rows (its rows copied)."""
-    grown = np.empty((2 * buf.shape[0] + 16, N_SMP))
-    for i in range(buf.shape[0]):
-        copy_into(grown[i], buf[i])
-    return grown
+def _stance(vecs: np.ndarray, k: np.ndarray, p: np.ndarray, edges: np.ndarray,
+            ground: np.ndarray, segs: np.ndarray, buf: np.ndarray, samples: np.ndarray, n: int,
+            mass: float, gravity: float, stiffness: float, rest: float, rtol: float,
+            atol: float, sample_dt: float, work_limit: int, io: np.ndarray) -> tuple:
+    """The stance a run yielded STANCE_WANTED for, its steps taken one at a time (its samples
+    kept in ``samples``, n rows, as :func:`_kept_samples` keeps them); returns (samples, n)."""
+    s, f, s1, f1 = vecs[W_S], vecs[W_F], vecs[W_S1], vecs[W_F1]
+    while next_step(io, work_limit):
+        err = dop853_step(s, f, io[IO_H], p, k, s1, f1, rtol, atol)
+        taken = step_taken(err, vecs, p, k, edges, ground, io)
+        if taken == FAILED:
+            break
+        if taken == REJECTED:
+            continue
+        while sample_dt > 0.0 and not _stance_samples(vecs, p, k, segs, buf, sample_dt, io):
+            samples, n = _kept_samples(samples, n, buf, int(io[IO_N_SMP]))
+            io[IO_N_SMP] = 0.0
+        if not step_accepted(vecs, mass, gravity, stiffness, rest, io):
+            break
+    return samples, n
+
+
+@njit(cache=True, _nrt=False)
+def _stance_samples(vecs: np.ndarray, p: np.ndarray, k: np.ndarray, segs: np.ndarray,
+                    buf: np.ndarray, sample_dt: float, io: np.ndarray) -> bool:
+    """The samples at i * sample_dt inside the step step_taken accepted, (t, t + dt], written
+    to ``buf`` from row io[IO_N_SMP]; False when it filled first (empty it, call again)."""
+    s, f, com, legs = vecs[W_S], vecs[W_F], vecs[W_COM], vecs[W_LEGS]
+    t, dt = io[IO_T], io[IO_DT]
+    n, i_next = int(io[IO_N_SMP]), int(io[IO_I_NEXT])
+    stance, front, lp = int(io[IO_STANCE]), int(io[IO_FRONT]), io[IO_LP]
+    fx, fy = p[P_FOOT_X], p[P_FOOT_Y]
+    room = True
+    while i_next * sample_dt <= t + dt:
+        if n == buf.shape[0]:
+            room = False
+            break
+        ts = i_next * sample_dt
+        state_after(s, f, ts - t, p, k, com, vecs[W_SE2])
+        _legs(ts, com, segs, stance, fx, fy, legs)
+        _put_sample(buf, n, ts, com, legs, lp, stance, fx, fy, front)
+        n += 1
+        i_next += 1
+    io[IO_N_SMP], io[IO_I_NEXT] = n, i_next
+    return room
+
+
+@njit(cache=True)
+def _kept_samples(kept: np.ndarray, n: int, buf: np.ndarray, rows: int) -> tuple:
+    """``kept`` (its first n rows) with the first ``rows`` rows of ``buf`` after them, grown
+    when full; returns (kept, n + rows)."""
+    if n + rows > kept.shape[0]:
+        grown = np.empty((2 * (n + rows), N_SMP))
+        for i in range(n):
+            copy_into(grown[i], kept[i])
+        kept = grown
+    for i in range(rows):
+        copy_into(kept[n + i], buf[i])
+    return kept, n + rows
 
 
 @njit(cache=True, _nrt=False)
@@ -289,26 +359,29 @@ def _put_sample(buf: np.ndarray, n: int, t: float, com: np.ndarray, legs: np.nda
     buf[n, SMP_FRONT] = front
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _flight_samples(t_until: float, buf: np.ndarray, n: int, i_next: int, sample_dt: float,
                     t0: float, com0: np.ndarray, g: float, segs: np.ndarray, lp: float,
-                    front: int, com: np.ndarray, legs: np.ndarray) -> tuple:
+                    front: int, com: np.ndarray, legs: np.ndarray) -> tuple[int, int]:
     """The flight samples at i_next * sample_dt up to t_until (ballistic CoM from com0 at t0,
-    legs on their swing motions ``segs``), appended to ``buf`` from row n; ``com`` and ``legs``
-    are scratch. Returns (buf, n, i_next) after them."""
-    while i_next * sample_dt <= t_until:
+    legs on their swing motions ``segs``), written to ``buf`` from row n while it has room;
+    ``com`` and ``legs`` are scratch. Returns (n, i_next) after them: samples are left while
+    ``i_next * sample_dt <= t_until``."""
+    while i_next * sample_dt <= t_until and n < buf.shape[0]:
         ts = i_next * sample_dt
         _flight_com(ts, t0, com0, g, com)
         _legs(ts, com, segs, -1, 0.0, 0.0, legs)
-        buf = _write_sample(buf, n, ts, com, legs, lp, -1, 0.0, 0.0, front)
+        _put_sample(buf, n, ts, com, legs, lp, -1, 0.0, 0.0, front)
         n += 1
         i_next += 1
-    return buf, n, i_next
+    return n, i_next
 
 
-# Rows of a workspace's 4-vectors (see new_workspace).
-(W_S, W_F, W_S1, W_F1, W_SE, W_FE, W_SE2, W_FE2, W_COM0, W_COM, W_LEGS) = range(11)
-N_W = 11
+# What a run (hybrid_run) yields: a stance to take the steps of (slipmj.analytic.stance), a
+# full sample buffer to empty, or the strategy's decision at a takeoff or an apex (its kernels
+# may allocate, which the run, compiled without numba's runtime, may not).
+STANCE_WANTED, SAMPLES_FULL, TAKEOFF_WANTED, APEX_WANTED = range(4)
+SAMPLE_ROWS = 256  # rows of a workspace's sample buffer
 
 
 @njit(cache=True)
@@ -318,7 +391,8 @@ def new_workspace():
     (``W_*`` rows), the integrator's stages, the strategy kernels' model and hybrid-state
     vectors, the stance parameters, two ground levels, and an empty sample buffer."""
     return (np.empty((N_W, N_STATE)), np.empty((WORK_ROWS, N_STATE)), np.empty(N_MP),
-            np.empty(N_H), np.empty(N_PARAM), np.empty((2, 1)), np.empty((0, N_SMP)))
+            np.empty(N_H), np.empty(N_PARAM), np.empty((2, 1)), np.empty(N_IO),
+            np.empty((SAMPLE_ROWS, N_SMP)), np.empty((0, N_SMP)))
 
 
 @njit(cache=True)
@@ -361,19 +435,44 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
                     levels: np.ndarray, state: np.ndarray, steps: int, apex_stop: int,
                     stance_timeout: float, rtol: float, atol: float, sample_dt: float,
                     work_limit: int):
+    """:func:`hybrid_run` with its stance steps taken here, one at a time. Returns
+    ``(outcome, max_energy_drift, samples, rows)`` (see :func:`hybrid_run`)."""
+    vecs, k, mp, hs, p, levs, io, buf, no_samples = work
+    ground = levs[0] if edges.shape[0] == 0 else levels  # (as hybrid_run's)
+    samples, n = no_samples, 0
+    for wanted in hybrid_run(work, rec, dirty, end, segs, mass, gravity, stiffness, rest, code,
+                             sp, edges, levels, state, steps, apex_stop, stance_timeout,
+                             sample_dt, work_limit):
+        if wanted == STANCE_WANTED:
+            samples, n = _stance(vecs, k, p, edges, ground, segs, buf, samples, n, mass,
+                                 gravity, stiffness, rest, rtol, atol, sample_dt, work_limit, io)
+        elif wanted == SAMPLES_FULL:
+            samples, n = _kept_samples(samples, n, buf, int(io[IO_N_SMP]))
+        else:
+            swing_decision(wanted, code, sp, mp, hs, segs, io)
+    if sample_dt > 0.0:
+        samples, n = _kept_samples(samples, n, buf, int(io[IO_N_SMP]))
+        samples = samples[:n].copy()
+    return int(io[IO_OUTCOME]), io[IO_DRIFT], samples, int(io[IO_ROWS])
+
+
+@njit(cache=True, _nrt=False)
+def hybrid_run(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray, segs: np.ndarray,
+               mass: float, gravity: float, stiffness: float, rest: float, code: int,
+               sp: np.ndarray, edges: np.ndarray, levels: np.ndarray, state: np.ndarray,
+               steps: int, apex_stop: int, stance_timeout: float, sample_dt: float,
+               work_limit: int):
     """:func:`run_hybrid` into given arrays, allocating nothing unless it samples: ``work``
     (:func:`new_workspace`), ``rec`` ((steps + 1, N_REC)) whose first ``dirty`` rows may hold
     anything and the rest NaN, ``end`` (N_ST) and ``segs`` (the start's swing motions, which
     become the end's). Returns ``(outcome, max_energy_drift, samples, rows)``: records are
     written only to the first ``rows`` rows (a batch resets only those for its next run: most
     of a sweep's runs end in their first step or two)."""
-    vecs, k, mp, hs, p, levs, no_samples = work
+    vecs, _k, mp, hs, p, levs, io, buf, _no_samples = work
     for r in range(min(dirty, steps + 1)):
         for c in range(N_REC):
             rec[r, c] = np.nan
-    s, f, s1, f1 = vecs[W_S], vecs[W_F], vecs[W_S1], vecs[W_F1]
-    se, fe = vecs[W_SE], vecs[W_FE]  # state at a located event, and a second candidate's
-    se2, fe2 = vecs[W_SE2], vecs[W_FE2]
+    s, f = vecs[W_S], vecs[W_F]
     com0, com, legs = vecs[W_COM0], vecs[W_COM], vecs[W_LEGS]
     # what the strategy's kernels are given: the model (mp), the hybrid state (hs)
     mp[0], mp[1], mp[2], mp[3] = mass, gravity, stiffness, rest
@@ -384,9 +483,8 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
     lp = state[ST_LP]
     e0 = state[ST_E0]
     sampling = sample_dt > 0.0
-    buf = np.empty((256, N_SMP)) if sampling else no_samples
-    n_smp = 0
-    i_next = int(state[ST_NEXT_SAMPLE])
+    n_smp = 0  # rows of buf written since it was last emptied
+    i_first = i_next = int(state[ST_NEXT_SAMPLE])
     h = INITIAL_STEP
     outcome = -1
     set_stance_params(p, mass, gravity, stiffness, rest, state[ST_FOOT_X], state[ST_FOOT_Y])
@@ -426,79 +524,16 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
             if at_rest and (s[0] - fx) * s[2] + (s[1] - fy) * s[3] >= 0.0:
                 outcome = NO_COMPRESSION  # moving away from the foot: the spring cannot load
                 break
-            t_limit = t + stance_timeout
             rhs(s, p, f)
-            work = 0
-            # The stance's steps; left only to grow a full sample buffer (the step is then
-            # taken again from the same state), so that the inner loop rebinds nothing that
-            # numba would count references of at every step.
-            while True:
-                full = False
-                while True:
-                    work += 1
-                    if work > work_limit:
-                        outcome = STEP_LIMIT
-                        break
-                    h = min(h, t_limit - t)
-                    err = dop853_step(s, f, h, p, k, s1, f1, rtol, atol)
-                    if not err <= 1.0:  # also NaN: an overflowing state is a failed step
-                        h *= step_factor(err) if err == err else 0.2
-                        if h < MIN_STEP:
-                            outcome = INTEGRATION_FAILED
-                            break
-                        continue
-                    h_next = h * step_factor(err)
-                    dt = h
-                    event = -1
-                    leg1 = leg_length(s1, p)
-                    g0, g1 = takeoff_guard(leg, p), takeoff_guard(leg1, p)
-                    # The fall guard compares y with the ground under the CoM at the step's end.
-                    p[P_GROUND] = height(edges, ground, s1[0])
-                    if s1[1] - p[P_GROUND] <= 0.0:
-                        dt = locate_event(GUARD_FALL, False, s, f, h, s[1] - p[P_GROUND],
-                                          s1[1] - p[P_GROUND], p, k, se, fe)
-                        event = GUARD_FALL
-                    if g0 < 0.0 and g1 >= 0.0:
-                        dt_to = locate_event(GUARD_TAKEOFF, True, s, f, h, g0, g1, p, k, se2, fe2)
-                        if event < 0 or dt_to < dt:
-                            dt, event = dt_to, GUARD_TAKEOFF
-                            copy_into(se, se2)
-                            copy_into(fe, fe2)
-                    if event >= 0:
-                        copy_into(s1, se)
-                        copy_into(f1, fe)
-                        leg1 = leg_length(s1, p)
-                    while sampling and i_next * sample_dt <= t + dt:
-                        if n_smp == buf.shape[0]:
-                            full = True
-                            break
-                        ts = i_next * sample_dt
-                        state_after(s, f, ts - t, p, k, com, se2)
-                        _legs(ts, com, segs, stance, fx, fy, legs)
-                        _put_sample(buf, n_smp, ts, com, legs, lp, stance, fx, fy, front)
-                        n_smp += 1
-                        i_next += 1
-                    if full:
-                        work -= 1  # (this step is counted once)
-                        break
-                    t += dt
-                    copy_into(s, s1)
-                    copy_into(f, f1)
-                    leg = leg1
-                    e = energy(mass, gravity, stiffness, rest, s[1], s[2], s[3], leg)
-                    drift = max(drift, abs(e - e0) / e0)
-                    h = h_next
-                    if event == GUARD_TAKEOFF:
-                        break
-                    if event == GUARD_FALL:
-                        outcome = FALL
-                        break
-                    if t >= t_limit:
-                        outcome = STANCE_TIMEOUT
-                        break
-                if not full:
-                    break
-                buf = _grown(buf)
+            io[IO_T], io[IO_H], io[IO_T_LIMIT], io[IO_WORK] = t, h, t + stance_timeout, 0.0
+            io[IO_LEG], io[IO_E0], io[IO_DRIFT], io[IO_END] = leg, e0, drift, STANCE_GOES_ON
+            io[IO_STANCE], io[IO_FRONT], io[IO_LP] = stance, front, lp
+            io[IO_N_SMP], io[IO_I_NEXT] = n_smp, i_next
+            yield STANCE_WANTED
+            t, h, drift = io[IO_T], io[IO_H], io[IO_DRIFT]
+            n_smp, i_next = int(io[IO_N_SMP]), int(io[IO_I_NEXT])
+            if io[IO_END] >= 0.0:
+                outcome = int(io[IO_END])
             if outcome >= 0:
                 break
 
@@ -517,7 +552,9 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
             hs[H_PHI0 + 2 * hind], hs[H_PHI0 + 2 * hind + 1] = phi_to, w_to
             hs[H_PHI0 + 2 * front], hs[H_PHI0 + 2 * front + 1] = phi_f, w_f
             hs[H_FRONT], hs[H_FOOT_X], hs[H_FOOT_Y], hs[H_LP] = front, fx, fy, lp
-            lp = takeoff_segments(code, sp, mp, hs, segs[front], segs[hind])
+            io[IO_FRONT] = front
+            yield TAKEOFF_WANTED  # the strategy's new motions for both legs, and its l_p
+            lp = io[IO_LP]
             rec[row, REC_LP] = lp
             stance = -1
 
@@ -619,9 +656,15 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
                 break
             apex_due = False
             if sampling:  # up to the apex with the old motions
-                buf, n_smp, i_next = _flight_samples(
-                    t_apex, buf, n_smp, i_next, sample_dt, flight_t0, com0, gravity, segs,
-                    lp, front, com, legs)
+                n_smp, i_next = _flight_samples(t_apex, buf, n_smp, i_next, sample_dt,
+                                                flight_t0, com0, gravity, segs, lp, front, com,
+                                                legs)
+                while i_next * sample_dt <= t_apex:  # (the buffer filled first)
+                    io[IO_N_SMP] = n_smp
+                    yield SAMPLES_FULL
+                    n_smp, i_next = _flight_samples(t_apex, buf, 0, i_next, sample_dt,
+                                                    flight_t0, com0, gravity, segs, lp, front,
+                                                    com, legs)
             _flight_com(t_apex, flight_t0, com0, gravity, com)
             _legs(t_apex, com, segs, -1, 0.0, 0.0, legs)
             hs[H_T] = t_apex
@@ -630,7 +673,9 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
             hs[H_X + 3] = 0.0
             hs[H_FRONT], hs[H_FOOT_X], hs[H_FOOT_Y], hs[H_LP] = \
                 front, p[P_FOOT_X], p[P_FOOT_Y], lp
-            lp = apex_segments(code, sp, mp, hs, segs[front], segs[1 - front])
+            io[IO_FRONT] = front
+            yield APEX_WANTED
+            lp = io[IO_LP]
             if row >= 0:
                 rec[row, REC_LP] = lp
             # (a foot the new motion puts below ground passes through it, as after takeoff)
@@ -659,9 +704,13 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
             elif not landed:
                 outcome = NO_TOUCHDOWN
         if sampling:
-            buf, n_smp, i_next = _flight_samples(t_end, buf, n_smp, i_next, sample_dt,
-                                                 flight_t0, com0, gravity, segs, lp, front,
-                                                 com, legs)
+            n_smp, i_next = _flight_samples(t_end, buf, n_smp, i_next, sample_dt, flight_t0,
+                                            com0, gravity, segs, lp, front, com, legs)
+            while i_next * sample_dt <= t_end:  # (the buffer filled first)
+                io[IO_N_SMP] = n_smp
+                yield SAMPLES_FULL
+                n_smp, i_next = _flight_samples(t_end, buf, 0, i_next, sample_dt, flight_t0,
+                                                com0, gravity, segs, lp, front, com, legs)
         t = t_end
         _flight_com(t, flight_t0, com0, gravity, s)
         if t_end == t_apex and outcome >= 0:
@@ -690,9 +739,13 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
     in_stance = stance >= 0
     end_stance = stance if in_stance else -1
     _legs(t, s, segs, end_stance, p[P_FOOT_X], p[P_FOOT_Y], legs)
-    if sampling and (n_smp == 0 or buf[n_smp - 1, SMP_T] < t):
-        buf = _write_sample(buf, n_smp, t, s, legs, lp, end_stance, p[P_FOOT_X], p[P_FOOT_Y],
-                            front)
+    # (every sample before this one was taken at a time i * sample_dt)
+    if sampling and (i_next == i_first or (i_next - 1) * sample_dt < t):
+        if n_smp == buf.shape[0]:
+            io[IO_N_SMP] = n_smp
+            yield SAMPLES_FULL
+            n_smp = 0
+        _put_sample(buf, n_smp, t, s, legs, lp, end_stance, p[P_FOOT_X], p[P_FOOT_Y], front)
         n_smp += 1
     end[ST_PHASE] = PHASE_STANCE if in_stance else PHASE_FLIGHT
     end[ST_T] = t
@@ -703,7 +756,7 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
     end[ST_LP] = lp
     end[ST_E0] = e0
     end[ST_NEXT_SAMPLE] = i_next
-    return outcome, drift, buf[:n_smp].copy() if sampling else buf, row + 1
+    io[IO_N_SMP], io[IO_OUTCOME], io[IO_DRIFT], io[IO_ROWS] = n_smp, outcome, drift, row + 1
 
 
 @njit(cache=True)

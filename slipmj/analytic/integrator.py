@@ -96,6 +96,15 @@ def dop853_step_loops(s: np.ndarray, f: np.ndarray, h: float, p: np.ndarray, k: 
 
 
 @njit(cache=True, _nrt=False)
+def copy_into(dst: np.ndarray, src: np.ndarray, at: int = 0) -> None:
+    """dst[at:at + len(src)] = src, element by element. A slice assignment checks for overlap
+    and counts references (several times per integrator step), and compiles a shape check
+    with a formatted error message: seconds of numba's time for each engine built."""
+    for i in range(src.shape[0]):
+        dst[at + i] = src[i]
+
+
+@njit(cache=True, _nrt=False)
 def step_factor(err: float) -> float:
     """Factor for the next step length from the error norm of the last one."""
     if err == 0.0:
