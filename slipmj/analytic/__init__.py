@@ -328,22 +328,26 @@ def run_batch(starts: Any, strategy: Strategy | None = None, params: ModelParams
     edges = np.ascontiguousarray(terrain.edges, dtype=float)
     levels = np.ascontiguousarray(terrain.levels, dtype=float)
     rows, recs = [], []
-    i = 0
-    while i < n:
+    lanes = compiled.new_lanes(p.mass, p.gravity, p.stiffness, p.rest_length, settings.steps)
+    i = ended = 0
+    while ended < n:
         with signals_held():
-            i, kept_rows, kept = compiled.run_range(  # (a rule of the user's: its own)
+            i, n_ended, kept_rows, kept = compiled.run_range(  # (a rule of the user's: its own)
                 gaits, states, segs, sps, lps, strategy.code, p.mass, p.gravity, p.stiffness,
                 p.rest_length, edges, levels, terrain.height(0.0), settings.steps, apex_stop,
-                settings.stance_timeout, settings.rtol, settings.atol, WORK_LIMIT, i,
+                settings.stance_timeout, settings.rtol, settings.atol, WORK_LIMIT, lanes, i,
                 BATCH_BUDGET, KEEP[records], out_code, out_steps, out_drift, out_end, out_segs)
+        ended += n_ended
         if len(kept_rows):
             rows.append(kept_rows)
             recs.append(kept)
+    record_rows = np.concatenate(rows) if rows else np.zeros(0, dtype=np.int64)
+    order = np.argsort(record_rows)  # (the runs end in no particular order)
     return BatchRuns(
         code=out_code, steps=out_steps, energy_drift=out_drift, end=out_end, end_segs=out_segs,
-        record_rows=np.concatenate(rows) if rows else np.zeros(0, dtype=np.int64),
-        records=np.concatenate(recs) if recs else np.zeros((0, settings.steps + 1,
-                                                            _engine.N_REC)))
+        record_rows=record_rows[order],
+        records=np.concatenate(recs)[order] if recs else np.zeros((0, settings.steps + 1,
+                                                                   _engine.N_REC)))
 
 
 def _batch_inputs(starts: Any, strategy: Strategy, params: ModelParams, terrain: Terrain,

@@ -55,11 +55,15 @@ from slipmj.analytic.stance import (
     IO_END,
     IO_FRONT,
     IO_H,
+    IO_I_FIRST,
     IO_I_NEXT,
     IO_LEG,
     IO_LP,
     IO_N_SMP,
+    IO_NXT,
     IO_OUTCOME,
+    IO_RESUME,
+    IO_ROW,
     IO_ROWS,
     IO_STANCE,
     IO_T,
@@ -272,77 +276,23 @@ def _foot_root(ta: float, tb: float, target: float, vertical: bool, t0: float,
 
 
 @njit(cache=True)
-def swing_decision(wanted: int, code: int, sp: np.ndarray, mp: np.ndarray, hs: np.ndarray,
-                   segs: np.ndarray, io: np.ndarray) -> None:
-    """What a run that yielded TAKEOFF_WANTED or APEX_WANTED asks for: strategy ``code``'s new
-    motions into ``segs`` (the front leg's is ``segs[io[IO_FRONT]]``) and its l_p into io."""
-    front = int(io[IO_FRONT])
-    if wanted == TAKEOFF_WANTED:
-        io[IO_LP] = takeoff_segments(code, sp, mp, hs, segs[front], segs[1 - front])
-    else:
-        io[IO_LP] = apex_segments(code, sp, mp, hs, segs[front], segs[1 - front])
+def _write_sample(buf: np.ndarray, n: int, t: float, com: np.ndarray, legs: np.ndarray,
+                  lp: float, stance: int, foot_x: float, foot_y: float,
+                  front: int) -> np.ndarray:
+    """Append one sample row (growing ``buf`` when full); returns the buffer."""
+    if n == buf.shape[0]:
+        buf = _grown(buf)
+    _put_sample(buf, n, t, com, legs, lp, stance, foot_x, foot_y, front)
+    return buf
 
 
 @njit(cache=True)
-def _stance(vecs: np.ndarray, k: np.ndarray, p: np.ndarray, edges: np.ndarray,
-            ground: np.ndarray, segs: np.ndarray, buf: np.ndarray, samples: np.ndarray, n: int,
-            mass: float, gravity: float, stiffness: float, rest: float, rtol: float,
-            atol: float, sample_dt: float, work_limit: int, io: np.ndarray) -> tuple:
-    """The stance a run yielded STANCE_WANTED for, its steps taken one at a time (its samples
-    kept in ``samples``, n rows, as :func:`_kept_samples` keeps them); returns (samples, n)."""
-    s, f, s1, f1 = vecs[W_S], vecs[W_F], vecs[W_S1], vecs[W_F1]
-    while next_step(io, work_limit):
-        err = dop853_step(s, f, io[IO_H], p, k, s1, f1, rtol, atol)
-        taken = step_taken(err, vecs, p, k, edges, ground, io)
-        if taken == FAILED:
-            break
-        if taken == REJECTED:
-            continue
-        while sample_dt > 0.0 and not _stance_samples(vecs, p, k, segs, buf, sample_dt, io):
-            samples, n = _kept_samples(samples, n, buf, int(io[IO_N_SMP]))
-            io[IO_N_SMP] = 0.0
-        if not step_accepted(vecs, mass, gravity, stiffness, rest, io):
-            break
-    return samples, n
-
-
-@njit(cache=True, _nrt=False)
-def _stance_samples(vecs: np.ndarray, p: np.ndarray, k: np.ndarray, segs: np.ndarray,
-                    buf: np.ndarray, sample_dt: float, io: np.ndarray) -> bool:
-    """The samples at i * sample_dt inside the step step_taken accepted, (t, t + dt], written
-    to ``buf`` from row io[IO_N_SMP]; False when it filled first (empty it, call again)."""
-    s, f, com, legs = vecs[W_S], vecs[W_F], vecs[W_COM], vecs[W_LEGS]
-    t, dt = io[IO_T], io[IO_DT]
-    n, i_next = int(io[IO_N_SMP]), int(io[IO_I_NEXT])
-    stance, front, lp = int(io[IO_STANCE]), int(io[IO_FRONT]), io[IO_LP]
-    fx, fy = p[P_FOOT_X], p[P_FOOT_Y]
-    room = True
-    while i_next * sample_dt <= t + dt:
-        if n == buf.shape[0]:
-            room = False
-            break
-        ts = i_next * sample_dt
-        state_after(s, f, ts - t, p, k, com, vecs[W_SE2])
-        _legs(ts, com, segs, stance, fx, fy, legs)
-        _put_sample(buf, n, ts, com, legs, lp, stance, fx, fy, front)
-        n += 1
-        i_next += 1
-    io[IO_N_SMP], io[IO_I_NEXT] = n, i_next
-    return room
-
-
-@njit(cache=True)
-def _kept_samples(kept: np.ndarray, n: int, buf: np.ndarray, rows: int) -> tuple:
-    """``kept`` (its first n rows) with the first ``rows`` rows of ``buf`` after them, grown
-    when full; returns (kept, n + rows)."""
-    if n + rows > kept.shape[0]:
-        grown = np.empty((2 * (n + rows), N_SMP))
-        for i in range(n):
-            copy_into(grown[i], kept[i])
-        kept = grown
-    for i in range(rows):
-        copy_into(kept[n + i], buf[i])
-    return kept, n + rows
+def _grown(buf: np.ndarray) -> np.ndarray:
+    """The sample buffer with room for more rows (its rows copied)."""
+    grown = np.empty((2 * buf.shape[0] + 16, N_SMP))
+    for i in range(buf.shape[0]):
+        copy_into(grown[i], buf[i])
+    return grown
 
 
 @njit(cache=True, _nrt=False)
@@ -359,29 +309,26 @@ def _put_sample(buf: np.ndarray, n: int, t: float, com: np.ndarray, legs: np.nda
     buf[n, SMP_FRONT] = front
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True)
 def _flight_samples(t_until: float, buf: np.ndarray, n: int, i_next: int, sample_dt: float,
                     t0: float, com0: np.ndarray, g: float, segs: np.ndarray, lp: float,
-                    front: int, com: np.ndarray, legs: np.ndarray) -> tuple[int, int]:
+                    front: int, com: np.ndarray, legs: np.ndarray) -> tuple:
     """The flight samples at i_next * sample_dt up to t_until (ballistic CoM from com0 at t0,
-    legs on their swing motions ``segs``), written to ``buf`` from row n while it has room;
-    ``com`` and ``legs`` are scratch. Returns (n, i_next) after them: samples are left while
-    ``i_next * sample_dt <= t_until``."""
-    while i_next * sample_dt <= t_until and n < buf.shape[0]:
+    legs on their swing motions ``segs``), appended to ``buf`` from row n; ``com`` and ``legs``
+    are scratch. Returns (buf, n, i_next) after them."""
+    while i_next * sample_dt <= t_until:
         ts = i_next * sample_dt
         _flight_com(ts, t0, com0, g, com)
         _legs(ts, com, segs, -1, 0.0, 0.0, legs)
-        _put_sample(buf, n, ts, com, legs, lp, -1, 0.0, 0.0, front)
+        buf = _write_sample(buf, n, ts, com, legs, lp, -1, 0.0, 0.0, front)
         n += 1
         i_next += 1
-    return n, i_next
+    return buf, n, i_next
 
 
-# What a run (hybrid_run) yields: a stance to take the steps of (slipmj.analytic.stance), a
-# full sample buffer to empty, or the strategy's decision at a takeoff or an apex (its kernels
-# may allocate, which the run, compiled without numba's runtime, may not).
-STANCE_WANTED, SAMPLES_FULL, TAKEOFF_WANTED, APEX_WANTED = range(4)
-SAMPLE_ROWS = 256  # rows of a workspace's sample buffer
+# What advance_run returns: the run waits for its stance's steps (slipmj.analytic.stance), or
+# it has ended.
+STANCE_WANTED, RUN_DONE = 0, 1
 
 
 @njit(cache=True)
@@ -389,10 +336,11 @@ def new_workspace():
     """The scratch arrays of one run, which a batch allocates once and reuses for every run
     (an allocation and its release cost more than a short run's bookkeeping): the 4-vectors
     (``W_*`` rows), the integrator's stages, the strategy kernels' model and hybrid-state
-    vectors, the stance parameters, two ground levels, and an empty sample buffer."""
+    vectors, the stance parameters, two ground levels, an empty sample buffer, and the run's
+    mailbox (``IO_*``) with whoever takes its stance steps."""
     return (np.empty((N_W, N_STATE)), np.empty((WORK_ROWS, N_STATE)), np.empty(N_MP),
-            np.empty(N_H), np.empty(N_PARAM), np.empty((2, 1)), np.empty(N_IO),
-            np.empty((SAMPLE_ROWS, N_SMP)), np.empty((0, N_SMP)))
+            np.empty(N_H), np.empty(N_PARAM), np.empty((2, 1)), np.empty((0, N_SMP)),
+            np.zeros(N_IO))
 
 
 @njit(cache=True)
@@ -435,103 +383,151 @@ def run_hybrid_into(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray,
                     levels: np.ndarray, state: np.ndarray, steps: int, apex_stop: int,
                     stance_timeout: float, rtol: float, atol: float, sample_dt: float,
                     work_limit: int):
-    """:func:`hybrid_run` with its stance steps taken here, one at a time. Returns
-    ``(outcome, max_energy_drift, samples, rows)`` (see :func:`hybrid_run`)."""
-    vecs, k, mp, hs, p, levs, io, buf, no_samples = work
-    ground = levs[0] if edges.shape[0] == 0 else levels  # (as hybrid_run's)
-    samples, n = no_samples, 0
-    for wanted in hybrid_run(work, rec, dirty, end, segs, mass, gravity, stiffness, rest, code,
-                             sp, edges, levels, state, steps, apex_stop, stance_timeout,
-                             sample_dt, work_limit):
-        if wanted == STANCE_WANTED:
-            samples, n = _stance(vecs, k, p, edges, ground, segs, buf, samples, n, mass,
-                                 gravity, stiffness, rest, rtol, atol, sample_dt, work_limit, io)
-        elif wanted == SAMPLES_FULL:
-            samples, n = _kept_samples(samples, n, buf, int(io[IO_N_SMP]))
-        else:
-            swing_decision(wanted, code, sp, mp, hs, segs, io)
-    if sample_dt > 0.0:
-        samples, n = _kept_samples(samples, n, buf, int(io[IO_N_SMP]))
-        samples = samples[:n].copy()
-    return int(io[IO_OUTCOME]), io[IO_DRIFT], samples, int(io[IO_ROWS])
-
-
-@njit(cache=True, _nrt=False)
-def hybrid_run(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray, segs: np.ndarray,
-               mass: float, gravity: float, stiffness: float, rest: float, code: int,
-               sp: np.ndarray, edges: np.ndarray, levels: np.ndarray, state: np.ndarray,
-               steps: int, apex_stop: int, stance_timeout: float, sample_dt: float,
-               work_limit: int):
     """:func:`run_hybrid` into given arrays, allocating nothing unless it samples: ``work``
     (:func:`new_workspace`), ``rec`` ((steps + 1, N_REC)) whose first ``dirty`` rows may hold
     anything and the rest NaN, ``end`` (N_ST) and ``segs`` (the start's swing motions, which
     become the end's). Returns ``(outcome, max_energy_drift, samples, rows)``: records are
     written only to the first ``rows`` rows (a batch resets only those for its next run: most
-    of a sweep's runs end in their first step or two)."""
-    vecs, _k, mp, hs, p, levs, io, buf, _no_samples = work
-    for r in range(min(dirty, steps + 1)):
-        for c in range(N_REC):
-            rec[r, c] = np.nan
+    of a sweep's runs end in their first step or two). The run's stances take their steps
+    here, one at a time (:func:`advance_run`)."""
+    vecs, k, _mp, _hs, p, levs, no_samples, io = work
+    ground = levs[0] if edges.shape[0] == 0 else levels  # (advance_run's)
+    buf = np.empty((256, N_SMP)) if sample_dt > 0.0 else no_samples
+    io[IO_RESUME] = 0.0
+    while True:
+        wanted, buf = advance_run(work, rec, dirty, end, segs, buf, mass, gravity, stiffness,
+                                  rest, code, sp, edges, levels, state, steps, apex_stop,
+                                  stance_timeout, sample_dt, work_limit)
+        if wanted == RUN_DONE:
+            break
+        buf = _stance(vecs, k, p, edges, ground, segs, buf, mass, gravity, stiffness, rest,
+                      rtol, atol, sample_dt, work_limit, io)
+    samples = buf[:int(io[IO_N_SMP])].copy() if sample_dt > 0.0 else buf
+    return int(io[IO_OUTCOME]), io[IO_DRIFT], samples, int(io[IO_ROWS])
+
+
+@njit(cache=True)
+def _stance(vecs: np.ndarray, k: np.ndarray, p: np.ndarray, edges: np.ndarray,
+            ground: np.ndarray, segs: np.ndarray, buf: np.ndarray, mass: float, gravity: float,
+            stiffness: float, rest: float, rtol: float, atol: float, sample_dt: float,
+            work_limit: int, io: np.ndarray) -> np.ndarray:
+    """The stance advance_run stopped for, its steps taken one at a time, sampled into ``buf``
+    (from row io[IO_N_SMP], grown when full); returns the buffer."""
+    s, f, s1, f1 = vecs[W_S], vecs[W_F], vecs[W_S1], vecs[W_F1]
+    com, legs = vecs[W_COM], vecs[W_LEGS]
+    while next_step(io, work_limit):
+        err = dop853_step(s, f, io[IO_H], p, k, s1, f1, rtol, atol)
+        taken = step_taken(err, vecs, p, k, edges, ground, io)
+        if taken == FAILED:
+            break
+        if taken == REJECTED:
+            continue
+        if sample_dt > 0.0:  # the samples inside the accepted step, (t, t + dt]
+            t, n, i_next = io[IO_T], int(io[IO_N_SMP]), int(io[IO_I_NEXT])
+            stance, front, lp = int(io[IO_STANCE]), int(io[IO_FRONT]), io[IO_LP]
+            fx, fy = p[P_FOOT_X], p[P_FOOT_Y]
+            while i_next * sample_dt <= t + io[IO_DT]:
+                ts = i_next * sample_dt
+                state_after(s, f, ts - t, p, k, com, vecs[W_SE2])
+                _legs(ts, com, segs, stance, fx, fy, legs)
+                buf = _write_sample(buf, n, ts, com, legs, lp, stance, fx, fy, front)
+                n += 1
+                i_next += 1
+            io[IO_N_SMP], io[IO_I_NEXT] = n, i_next
+        if not step_accepted(vecs, mass, gravity, stiffness, rest, io):
+            break
+    return buf
+
+
+@njit(cache=True)
+def advance_run(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray, segs: np.ndarray,
+            buf: np.ndarray, mass: float, gravity: float, stiffness: float, rest: float,
+            code: int, sp: np.ndarray, edges: np.ndarray, levels: np.ndarray,
+            state: np.ndarray, steps: int, apex_stop: int, stance_timeout: float,
+            sample_dt: float, work_limit: int) -> tuple:
+    """A run of the hybrid loop up to its next stance, whose steps it leaves to the caller.
+
+    With io[IO_RESUME] (the workspace's mailbox) 0 it starts the run from ``state`` and
+    ``segs``; else it goes on after the stance it stopped for, whose end the caller has left
+    in io (:mod:`slipmj.analytic.stance`). Returns ``(STANCE_WANTED, buf)`` at the next
+    touchdown, with the stance's start in io and the workspace, or ``(RUN_DONE, buf)`` at the
+    run's end: the end state in ``end`` and ``segs``, and io's IO_OUTCOME, IO_DRIFT, IO_ROWS
+    and IO_N_SMP (the rows of ``buf``, the sample buffer, grown as needed) set; see
+    :func:`run_hybrid_into` for the rest. A batch runs several at once
+    (:func:`slipmj.analytic.batch.run_range`), one sweep point after another in each."""
+    vecs, _k, mp, hs, p, levs, _no_samples, io = work
     s, f = vecs[W_S], vecs[W_F]
     com0, com, legs = vecs[W_COM0], vecs[W_COM], vecs[W_LEGS]
     # what the strategy's kernels are given: the model (mp), the hybrid state (hs)
     mp[0], mp[1], mp[2], mp[3] = mass, gravity, stiffness, rest
     at_apex = decides_at_apex(code)
-
-    t = state[ST_T]
-    copy_into(s, state[ST_X:ST_VY + 1])
-    lp = state[ST_LP]
-    e0 = state[ST_E0]
     sampling = sample_dt > 0.0
-    n_smp = 0  # rows of buf written since it was last emptied
-    i_first = i_next = int(state[ST_NEXT_SAMPLE])
-    h = INITIAL_STEP
-    outcome = -1
-    set_stance_params(p, mass, gravity, stiffness, rest, state[ST_FOOT_X], state[ST_FOOT_Y])
-    if state[ST_PHASE] == PHASE_STANCE:
-        stance = int(state[ST_LEG])
-        front = 1 - stance
-        row = 0
-        phi_td, _ = takeoff_map(s[0] - p[P_FOOT_X], s[1] - p[P_FOOT_Y], s[2], s[3])
-        rec[0, REC_TD_T], rec[0, REC_TD_PHI], rec[0, REC_LEG] = t, phi_td, float(stance)
-        rec[0, REC_TD_FOOT_X], rec[0, REC_TD_FOOT_Y] = p[P_FOOT_X], p[P_FOOT_Y]
-        spring = leg_length(s, p)
-    else:
-        stance = -1
-        front = int(state[ST_LEG])
-        row = -1  # the flight before the first touchdown belongs to no step
-        spring = rest
-    # Footfall ground: the current level lives in `lev`, read by the same code as a block
-    # terrain of one block; `nxt` indexes the level of the coming touchdown.
     footfalls = edges.shape[0] == 0
     n_lev = levels.shape[0]
     lev, lev_next = levs[0], levs[1]
-    nxt = 1 if stance >= 0 else 0
-    lev[0] = state[ST_FOOT_Y] if stance >= 0 else levels[0]
     ground = lev if footfalls else levels
-    drift = 0.0
-    if math.isnan(e0):
-        e0 = energy(mass, gravity, stiffness, rest, s[1], s[2], s[3], spring)
+    resume = io[IO_RESUME] != 0.0
+    if resume:  # after a stance: the loop's state from the mailbox
+        t, h, drift, lp, e0 = io[IO_T], io[IO_H], io[IO_DRIFT], io[IO_LP], io[IO_E0]
+        n_smp, i_first, i_next = int(io[IO_N_SMP]), int(io[IO_I_FIRST]), int(io[IO_I_NEXT])
+        stance, front, row, nxt = int(io[IO_STANCE]), int(io[IO_FRONT]), int(io[IO_ROW]), \
+            int(io[IO_NXT])
+        outcome = -1
+    else:
+        for r in range(min(dirty, steps + 1)):
+            for c in range(N_REC):
+                rec[r, c] = np.nan
+        t = state[ST_T]
+        copy_into(s, state[ST_X:ST_VY + 1])
+        lp = state[ST_LP]
+        e0 = state[ST_E0]
+        n_smp = 0
+        i_first = i_next = int(state[ST_NEXT_SAMPLE])
+        h = INITIAL_STEP
+        outcome = -1
+        set_stance_params(p, mass, gravity, stiffness, rest, state[ST_FOOT_X], state[ST_FOOT_Y])
+        if state[ST_PHASE] == PHASE_STANCE:
+            stance = int(state[ST_LEG])
+            front = 1 - stance
+            row = 0
+            phi_td, _ = takeoff_map(s[0] - p[P_FOOT_X], s[1] - p[P_FOOT_Y], s[2], s[3])
+            rec[0, REC_TD_T], rec[0, REC_TD_PHI], rec[0, REC_LEG] = t, phi_td, float(stance)
+            rec[0, REC_TD_FOOT_X], rec[0, REC_TD_FOOT_Y] = p[P_FOOT_X], p[P_FOOT_Y]
+            spring = leg_length(s, p)
+        else:
+            stance = -1
+            front = int(state[ST_LEG])
+            row = -1  # the flight before the first touchdown belongs to no step
+            spring = rest
+        # Footfall ground: the current level lives in `lev`, read by the same code as a block
+        # terrain of one block; `nxt` indexes the level of the coming touchdown.
+        nxt = 1 if stance >= 0 else 0
+        lev[0] = state[ST_FOOT_Y] if stance >= 0 else levels[0]
+        drift = 0.0
+        if math.isnan(e0):
+            e0 = energy(mass, gravity, stiffness, rest, s[1], s[2], s[3], spring)
 
     while outcome < 0:
         if stance >= 0:
             # ---- stance of leg `stance`, foot at (x_f, y_f); the other leg swings ----
             fx, fy = p[P_FOOT_X], p[P_FOOT_Y]
-            # The leg length of the last accepted state, which its takeoff guard and its energy
-            # share (one square root a state).
-            leg = leg_length(s, p)
-            at_rest = leg >= rest * (1.0 - AT_REST)
-            if at_rest and (s[0] - fx) * s[2] + (s[1] - fy) * s[3] >= 0.0:
-                outcome = NO_COMPRESSION  # moving away from the foot: the spring cannot load
-                break
-            rhs(s, p, f)
-            io[IO_T], io[IO_H], io[IO_T_LIMIT], io[IO_WORK] = t, h, t + stance_timeout, 0.0
-            io[IO_LEG], io[IO_E0], io[IO_DRIFT], io[IO_END] = leg, e0, drift, STANCE_GOES_ON
-            io[IO_STANCE], io[IO_FRONT], io[IO_LP] = stance, front, lp
-            io[IO_N_SMP], io[IO_I_NEXT] = n_smp, i_next
-            yield STANCE_WANTED
-            t, h, drift = io[IO_T], io[IO_H], io[IO_DRIFT]
-            n_smp, i_next = int(io[IO_N_SMP]), int(io[IO_I_NEXT])
+            if not resume:
+                # The leg length of the last accepted state, which its takeoff guard and its
+                # energy share (one square root a state).
+                leg = leg_length(s, p)
+                at_rest = leg >= rest * (1.0 - AT_REST)
+                if at_rest and (s[0] - fx) * s[2] + (s[1] - fy) * s[3] >= 0.0:
+                    outcome = NO_COMPRESSION  # moving away from the foot: cannot load
+                    break
+                rhs(s, p, f)
+                io[IO_T], io[IO_H], io[IO_T_LIMIT], io[IO_WORK] = t, h, t + stance_timeout, 0.0
+                io[IO_LEG], io[IO_E0], io[IO_DRIFT], io[IO_END] = leg, e0, drift, STANCE_GOES_ON
+                io[IO_STANCE], io[IO_FRONT], io[IO_LP], io[IO_ROW], io[IO_NXT] = \
+                    stance, front, lp, row, nxt
+                io[IO_N_SMP], io[IO_I_FIRST], io[IO_I_NEXT] = n_smp, i_first, i_next
+                io[IO_RESUME] = 1.0
+                return STANCE_WANTED, buf
+            resume = False
             if io[IO_END] >= 0.0:
                 outcome = int(io[IO_END])
             if outcome >= 0:
@@ -552,9 +548,7 @@ def hybrid_run(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray, segs: 
             hs[H_PHI0 + 2 * hind], hs[H_PHI0 + 2 * hind + 1] = phi_to, w_to
             hs[H_PHI0 + 2 * front], hs[H_PHI0 + 2 * front + 1] = phi_f, w_f
             hs[H_FRONT], hs[H_FOOT_X], hs[H_FOOT_Y], hs[H_LP] = front, fx, fy, lp
-            io[IO_FRONT] = front
-            yield TAKEOFF_WANTED  # the strategy's new motions for both legs, and its l_p
-            lp = io[IO_LP]
+            lp = takeoff_segments(code, sp, mp, hs, segs[front], segs[hind])
             rec[row, REC_LP] = lp
             stance = -1
 
@@ -656,15 +650,9 @@ def hybrid_run(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray, segs: 
                 break
             apex_due = False
             if sampling:  # up to the apex with the old motions
-                n_smp, i_next = _flight_samples(t_apex, buf, n_smp, i_next, sample_dt,
-                                                flight_t0, com0, gravity, segs, lp, front, com,
-                                                legs)
-                while i_next * sample_dt <= t_apex:  # (the buffer filled first)
-                    io[IO_N_SMP] = n_smp
-                    yield SAMPLES_FULL
-                    n_smp, i_next = _flight_samples(t_apex, buf, 0, i_next, sample_dt,
-                                                    flight_t0, com0, gravity, segs, lp, front,
-                                                    com, legs)
+                buf, n_smp, i_next = _flight_samples(
+                    t_apex, buf, n_smp, i_next, sample_dt, flight_t0, com0, gravity, segs,
+                    lp, front, com, legs)
             _flight_com(t_apex, flight_t0, com0, gravity, com)
             _legs(t_apex, com, segs, -1, 0.0, 0.0, legs)
             hs[H_T] = t_apex
@@ -673,9 +661,7 @@ def hybrid_run(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray, segs: 
             hs[H_X + 3] = 0.0
             hs[H_FRONT], hs[H_FOOT_X], hs[H_FOOT_Y], hs[H_LP] = \
                 front, p[P_FOOT_X], p[P_FOOT_Y], lp
-            io[IO_FRONT] = front
-            yield APEX_WANTED
-            lp = io[IO_LP]
+            lp = apex_segments(code, sp, mp, hs, segs[front], segs[1 - front])
             if row >= 0:
                 rec[row, REC_LP] = lp
             # (a foot the new motion puts below ground passes through it, as after takeoff)
@@ -704,13 +690,9 @@ def hybrid_run(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray, segs: 
             elif not landed:
                 outcome = NO_TOUCHDOWN
         if sampling:
-            n_smp, i_next = _flight_samples(t_end, buf, n_smp, i_next, sample_dt, flight_t0,
-                                            com0, gravity, segs, lp, front, com, legs)
-            while i_next * sample_dt <= t_end:  # (the buffer filled first)
-                io[IO_N_SMP] = n_smp
-                yield SAMPLES_FULL
-                n_smp, i_next = _flight_samples(t_end, buf, 0, i_next, sample_dt, flight_t0,
-                                                com0, gravity, segs, lp, front, com, legs)
+            buf, n_smp, i_next = _flight_samples(t_end, buf, n_smp, i_next, sample_dt,
+                                                 flight_t0, com0, gravity, segs, lp, front,
+                                                 com, legs)
         t = t_end
         _flight_com(t, flight_t0, com0, gravity, s)
         if t_end == t_apex and outcome >= 0:
@@ -741,11 +723,8 @@ def hybrid_run(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray, segs: 
     _legs(t, s, segs, end_stance, p[P_FOOT_X], p[P_FOOT_Y], legs)
     # (every sample before this one was taken at a time i * sample_dt)
     if sampling and (i_next == i_first or (i_next - 1) * sample_dt < t):
-        if n_smp == buf.shape[0]:
-            io[IO_N_SMP] = n_smp
-            yield SAMPLES_FULL
-            n_smp = 0
-        _put_sample(buf, n_smp, t, s, legs, lp, end_stance, p[P_FOOT_X], p[P_FOOT_Y], front)
+        buf = _write_sample(buf, n_smp, t, s, legs, lp, end_stance, p[P_FOOT_X], p[P_FOOT_Y],
+                            front)
         n_smp += 1
     end[ST_PHASE] = PHASE_STANCE if in_stance else PHASE_FLIGHT
     end[ST_T] = t
@@ -757,6 +736,8 @@ def hybrid_run(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray, segs: 
     end[ST_E0] = e0
     end[ST_NEXT_SAMPLE] = i_next
     io[IO_N_SMP], io[IO_OUTCOME], io[IO_DRIFT], io[IO_ROWS] = n_smp, outcome, drift, row + 1
+    io[IO_RESUME] = 0.0
+    return RUN_DONE, buf
 
 
 @njit(cache=True)

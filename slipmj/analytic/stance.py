@@ -22,12 +22,13 @@ from slipmj.mechanics import energy
 from slipmj.outcomes import FALL, INTEGRATION_FAILED, STANCE_TIMEOUT, STEP_LIMIT
 
 # A run's mailbox: the stance's state between its steps (time, step length, the limits, the
-# stance leg's length, the energy check), what the step found, the sampling position, what the
-# run asks of its strategy, and how the run ended.
-(IO_T, IO_H, IO_T_LIMIT, IO_WORK, IO_LEG, IO_E0, IO_DRIFT, IO_END, IO_H_NEXT, IO_DT,
- IO_EVENT, IO_LEG1, IO_STANCE, IO_FRONT, IO_LP, IO_N_SMP, IO_I_NEXT, IO_OUTCOME,
- IO_ROWS) = range(19)
-N_IO = 19
+# stance leg's length, the energy check), the error norm of the step taken and what it found,
+# the rest of the hybrid loop's state while it waits (slipmj.analytic.engine.advance: 1 in
+# IO_RESUME), and how the run ended.
+(IO_T, IO_H, IO_T_LIMIT, IO_WORK, IO_LEG, IO_E0, IO_DRIFT, IO_END, IO_ERR, IO_H_NEXT, IO_DT,
+ IO_EVENT, IO_LEG1, IO_STANCE, IO_FRONT, IO_LP, IO_ROW, IO_NXT, IO_N_SMP, IO_I_FIRST,
+ IO_I_NEXT, IO_RESUME, IO_OUTCOME, IO_ROWS) = range(24)
+N_IO = 24
 STANCE_GOES_ON = -1.0  # io[IO_END] while the stance lasts; then -2 (takeoff) or an outcome
 TAKEOFF = -2.0
 REJECTED, ACCEPTED, FAILED = range(3)  # what step_taken found

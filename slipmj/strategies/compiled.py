@@ -30,7 +30,7 @@ from slipmj.strategies import dispatch
 # of the user's compiles it only when it runs a batch).
 _LAZY_ROOTS = {**dict.fromkeys(("advance", "physics_step", "predict_flight", "servo_ctrl"),
                                "slipmj.mujoco_engine.stepping"),
-               "run_range": "slipmj.analytic.batch"}
+               **dict.fromkeys(("run_range", "new_lanes"), "slipmj.analytic.batch")}
 
 
 @dataclass(frozen=True)
