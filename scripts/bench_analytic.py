@@ -64,7 +64,7 @@ COUNT = """
 import collections, json, os
 os.environ["NUMBA_DISABLE_JIT"] = "1"
 from slipmj import GaitInit, ModelParams, RunSettings, analytic, pendulum
-from slipmj.analytic import dynamics, engine, integrator
+from slipmj.analytic import dynamics, engine, integrator, stance
 calls = collections.Counter()
 def counted(module, name):
     f = getattr(module, name)
@@ -75,7 +75,7 @@ def counted(module, name):
 import slipmj.analytic.dop853_unrolled as unrolled
 # every flow evaluation: the unrolled step's own, and rhs's (at a step's start, in events)
 for module, name in ((integrator, "dop853_step4"), (dynamics, "flow"), (unrolled, "flow"),
-                     (pendulum, "_descend"), (integrator, "locate_event")):
+                     (pendulum, "_descend"), (stance, "_locate")):
     counted(module, name)
 code, rec, *_ = analytic.run_raw(GaitInit(speed=1.2, vy0=0.8, attack_deg=82.0, phi0=0.2,
                                           lp0=0.15), ModelParams(),
@@ -176,7 +176,7 @@ def main() -> None:
         "speedup_engine": t_scipy / t_engine,
         "integrator_steps_per_stance": counts["dop853_step4"] / stances,
         "rhs_per_stance": counts.get("flow", 0) / stances,
-        "event_locations": counts.get("locate_event", 0),
+        "event_locations": counts.get("_locate", 0),
         "pendulum_evaluations_per_step": counts["_descend"] / STEPS,
         "dop853_step_s": unit["dop853_step"],
         "pendulum_evaluation_s": unit["pendulum"],

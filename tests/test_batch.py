@@ -125,7 +125,7 @@ def test_prepared_starts_on_steps_match_single_runs():
 def test_short_compiled_calls_and_chained_long_runs_change_nothing(monkeypatch):
     params = ModelParams()
     whole = analytic.run_batch(PAPER_POINTS, None, params, SETTINGS, records="all")
-    monkeypatch.setattr(analytic, "BATCH_BUDGET", 1)  # a compiled call per point
+    monkeypatch.setattr(analytic, "BATCH_BUDGET", 1)  # a compiled call per stance
     _check_batch(analytic.run_batch(PAPER_POINTS, None, params, SETTINGS, records="all"),
                  [GaitInit(**dict(zip(AXES, map(float, v), strict=True)))
                   for v in PAPER_POINTS], None, params, SETTINGS, None)

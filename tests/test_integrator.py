@@ -22,8 +22,23 @@ from slipmj.analytic.dynamics import (
 from slipmj.analytic.integrator import (
     WORK_ROWS,
     dop853_step,
-    locate_event,
     next_iterate,
+)
+from slipmj.analytic.stance import (
+    ACCEPTED,
+    IO_DT,
+    IO_EVENT,
+    IO_H,
+    IO_LEG,
+    LOCATING,
+    N_IO,
+    N_W,
+    W_F,
+    W_F1,
+    W_S,
+    W_S1,
+    location_step,
+    step_taken,
 )
 
 P = stance_params(80.0, 9.81, 20_000.0, 1.0, 0.0, 0.0)
@@ -76,20 +91,28 @@ def test_step_error_falls_steeply_with_the_step():
 
 
 def test_takeoff_located_to_the_tolerance():
-    # Integrate close to takeoff with small steps, then locate it inside one 5 ms step.
+    # Integrate close to takeoff with small steps, then locate it inside one 5 ms step, as a
+    # stance does (slipmj.analytic.stance: the step accepted, then the root search's steps).
     s, h = S0.copy(), 1e-3
     while True:
         nxt = _step(s, h)
         if guard(GUARD_TAKEOFF, nxt, P) >= 0.0 and guard(GUARD_TAKEOFF, s, P) < 0.0:
             break
         s = nxt
-    f = np.empty(4)
-    rhs(s, P, f)
-    g0, g1 = guard(GUARD_TAKEOFF, s, P), guard(GUARD_TAKEOFF, nxt, P)
-    out, f_out = np.empty(4), np.empty(4)
-    dt = locate_event(GUARD_TAKEOFF, True, s, f, h, g0, g1, P, np.empty((WORK_ROWS, 4)), out,
-                      f_out)
+    p = P.copy()
+    vecs, io, k = np.zeros((N_W, 4)), np.zeros(N_IO), np.empty((WORK_ROWS, 4))
+    vecs[W_S] = s
+    rhs(s, p, vecs[W_F])
+    io[IO_H], io[IO_LEG] = h, math.hypot(s[0], s[1])
+    err = dop853_step(vecs[W_S], vecs[W_F], h, p, k, vecs[W_S1], vecs[W_F1], 1e-12, 1e-12)
+    taken, evaluations = step_taken(err, vecs, p, np.zeros(0), np.zeros(1), io), 0
+    while taken == LOCATING:
+        dop853_step(vecs[W_S], vecs[W_F], io[IO_H], p, k, vecs[W_S1], vecs[W_F1], 1.0, 1.0)
+        taken, evaluations = location_step(vecs, p, io), evaluations + 1
+    assert taken == ACCEPTED and io[IO_EVENT] == GUARD_TAKEOFF and 2 <= evaluations <= 9
+    dt, out = io[IO_DT], vecs[W_S1]
     assert 0.0 < dt < h
+    assert out.tobytes() == _step(s, dt).tobytes()  # the event's state: one step of dt from s
     rate = ((out[0]) * out[2] + out[1] * out[3]) / math.hypot(out[0], out[1])
     # |l - l0| / l' is the distance in time to the root: within 1e-13 s
     assert abs(guard(GUARD_TAKEOFF, out, P)) / rate < 1e-13

@@ -47,12 +47,15 @@ from slipmj.analytic.stance import (
     IO_DRIFT,
     IO_ERR,
     IO_H,
+    IO_LOCATING,
     IO_OUTCOME,
     IO_RESUME,
     IO_ROWS,
+    LOCATING,
     N_IO,
     N_W,
     W_S,
+    location_step,
     next_step,
     step_accepted,
     step_taken,
@@ -236,7 +239,12 @@ def _stances(vecs: np.ndarray, ps: np.ndarray, ios: np.ndarray, ks: np.ndarray,
                 continue
             io = ios[r]
             ground = levss[r, 0] if footfalls else levels  # (as hybrid_run's)
-            taken = step_taken(io[IO_ERR], vecs[r], ps[r], ks[r], edges, ground, io)
+            if io[IO_LOCATING] != 0.0:  # (the step was one of an event's root search)
+                taken = location_step(vecs[r], ps[r], io)
+            else:
+                taken = step_taken(io[IO_ERR], vecs[r], ps[r], edges, ground, io)
+            if taken == LOCATING:
+                continue
             if taken == FAILED or (
                     taken == ACCEPTED and not step_accepted(vecs[r], mass, gravity, stiffness,
                                                             rest, io)) or not (

@@ -20,6 +20,10 @@ last touchdown, switched to the next touchdown's at each flight's apex (:func:`r
 
 Work is bounded: more than ``work_limit`` integrator steps in one stance or scan intervals in
 one flight end the run with ``step_limit``, so no input can make a call spin.
+
+The loop (:func:`advance_run`) stops at each touchdown and leaves the stance's steps to its
+caller (:mod:`slipmj.analytic.stance`): :func:`run_hybrid_into` takes them one at a time, the
+sweep batch takes those of several runs at once (:mod:`slipmj.analytic.lanes`).
 """
 
 from __future__ import annotations
@@ -69,6 +73,7 @@ from slipmj.analytic.stance import (
     IO_T,
     IO_T_LIMIT,
     IO_WORK,
+    LOCATING,
     N_IO,
     N_W,
     REJECTED,
@@ -81,6 +86,7 @@ from slipmj.analytic.stance import (
     W_S,
     W_S1,
     W_SE2,
+    location_step,
     next_step,
     step_accepted,
     step_taken,
@@ -417,7 +423,10 @@ def _stance(vecs: np.ndarray, k: np.ndarray, p: np.ndarray, edges: np.ndarray,
     com, legs = vecs[W_COM], vecs[W_LEGS]
     while next_step(io, work_limit):
         err = dop853_step(s, f, io[IO_H], p, k, s1, f1, rtol, atol)
-        taken = step_taken(err, vecs, p, k, edges, ground, io)
+        taken = step_taken(err, vecs, p, edges, ground, io)
+        while taken == LOCATING:  # (an event inside the step: its root search's steps)
+            dop853_step(s, f, io[IO_H], p, k, s1, f1, 1.0, 1.0)
+            taken = location_step(vecs, p, io)
         if taken == FAILED:
             break
         if taken == REJECTED:

@@ -5,7 +5,8 @@ error norm, same step-size factors), compiled with numba so a step costs microse
 tens of microseconds of interpreted Python.
 
 Events are never stepped past: when a guard changes sign over an accepted step from ``s0``, the
-crossing is found by root finding on the length ``dt`` of a single fresh DOP853 step from ``s0``.
+crossing is found by root finding on the length ``dt`` of a single fresh DOP853 step from ``s0``
+(:func:`slipmj.analytic.stance.location_step`, Newton's iterates by :func:`next_iterate`).
 That function of ``dt`` is smooth and at least as accurate as the step itself, so the event time
 is exact to the integrator's accuracy, and the root finder brackets it to ``EVENT_TIME_TOL``.
 """
@@ -25,8 +26,6 @@ from slipmj.analytic.dynamics import (
     P_GRAVITY,
     P_K_OVER_M,
     P_REST,
-    guard,
-    guard_rate,
     rhs,
 )
 
@@ -123,37 +122,6 @@ def state_after(s0: np.ndarray, f0: np.ndarray, dt: float, p: np.ndarray, k: np.
             f_out[i] = f0[i]
     else:
         dop853_step(s0, f0, dt, p, k, out, f_out, 1.0, 1.0)
-
-
-@njit(cache=True, _nrt=False)
-def locate_event(kind: int, rising: bool, s0: np.ndarray, f0: np.ndarray, h: float,
-                 g0: float, g1: float, p: np.ndarray, k: np.ndarray, s_out: np.ndarray,
-                 f_out: np.ndarray) -> float:
-    """Time after ``s0`` at which guard ``kind`` crosses zero inside a step of length ``h``.
-
-    ``g0`` and ``g1`` are the guard at both ends, on opposite sides of zero; ``rising`` says
-    the event is the crossing to ``g >= 0`` (else to ``g <= 0``). Newton's method on the step
-    length, with the guard's exact time derivative from the flow, starts from the secant guess
-    and is kept inside a shrinking bracket (bisection where Newton would leave it), so it
-    converges quadratically and cannot diverge. Returns the event time, within
-    ``EVENT_TIME_TOL`` of the root, and writes the state there into ``s_out``, ``f_out``.
-    """
-    a, b = 0.0, h
-    c = g0 * h / (g0 - g1)
-    for _ in range(100):
-        state_after(s0, f0, c, p, k, s_out, f_out)
-        gc = guard(kind, s_out, p)
-        if (gc >= 0.0) if rising else (gc <= 0.0):
-            b = c  # c is past the crossing
-        else:
-            a = c
-        if gc == 0.0 or b - a <= EVENT_TIME_TOL:
-            break
-        c_new = next_iterate(c, gc, guard_rate(kind, s_out, f_out, p), a, b)
-        if math.isnan(c_new):
-            break
-        c = c_new
-    return c
 
 
 @njit(cache=True, _nrt=False)
