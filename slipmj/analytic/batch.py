@@ -238,7 +238,7 @@ def _stances(vecs: np.ndarray, ps: np.ndarray, ios: np.ndarray, ks: np.ndarray,
             if not in_stance[r]:
                 continue
             io = ios[r]
-            ground = levss[r, 0] if footfalls else levels  # (as hybrid_run's)
+            ground = levss[r, 0] if footfalls else levels  # (as advance_run's)
             if io[IO_LOCATING] != 0.0:  # (the step was one of an event's root search)
                 taken = location_step(vecs[r], ps[r], io)
             else:

@@ -40,7 +40,7 @@ from slipmj.outcomes import FALL, INTEGRATION_FAILED, STANCE_TIMEOUT, STEP_LIMIT
  IO_EVENT, IO_LEG1, IO_STANCE, IO_FRONT, IO_LP, IO_ROW, IO_NXT, IO_N_SMP, IO_I_FIRST,
  IO_I_NEXT, IO_RESUME, IO_OUTCOME, IO_ROWS) = range(24)
 # An event being located inside an accepted step of length IO_STEP: the guard (IO_KIND), its
-# bracket and iterate (Newton on the step length, as integrator.locate_event), the evaluations
+# bracket and iterate (Newton's method on the step length), the evaluations
 # made, and the takeoff guard at the step's ends when a takeoff is to be located after a fall.
 (IO_LOCATING, IO_STEP, IO_KIND, IO_A, IO_B, IO_C, IO_EVALS, IO_TAKEOFF_TOO, IO_G0, IO_G1) = \
     range(24, 34)
@@ -48,7 +48,7 @@ N_IO = 34
 STANCE_GOES_ON = -1.0  # io[IO_END] while the stance lasts; then -2 (takeoff) or an outcome
 TAKEOFF = -2.0
 REJECTED, ACCEPTED, FAILED, LOCATING = range(4)  # what step_taken found
-LOCATE_EVALS = 100  # most evaluations of one event's root search (as locate_event)
+LOCATE_EVALS = 100  # most evaluations of one event's root search
 
 # Rows of a workspace's 4-vectors (see engine.new_workspace).
 (W_S, W_F, W_S1, W_F1, W_SE, W_FE, W_SE2, W_FE2, W_COM0, W_COM, W_LEGS) = range(11)
@@ -109,7 +109,7 @@ def step_taken(err: float, vecs: np.ndarray, p: np.ndarray, edges: np.ndarray,
 @njit(cache=True, _nrt=False)
 def _locate(kind: int, g0: float, g1: float, io: np.ndarray) -> None:
     """Start the root search of guard ``kind``, g0 and g1 at the step's ends: the secant's
-    guess in the bracket (0, step) (integrator.locate_event's start)."""
+    guess in the bracket (0, step)."""
     step = io[IO_STEP]
     io[IO_KIND], io[IO_A], io[IO_B], io[IO_EVALS] = kind, 0.0, step, 0.0
     io[IO_C] = g0 * step / (g0 - g1)
@@ -131,11 +131,13 @@ def _needs_step(vecs: np.ndarray, io: np.ndarray) -> bool:
 @njit(cache=True, _nrt=False)
 def location_step(vecs: np.ndarray, p: np.ndarray, io: np.ndarray) -> int:
     """One iteration of the root search step_taken started, the state at its iterate io[IO_C]
-    in vecs[W_S1] (and W_F1), and the iterations after it that need no step:
-    integrator.locate_event's, operation for operation, the fall's candidate kept in W_SE
-    (W_FE), the takeoff's in W_SE2 (W_FE2). Returns LOCATING for another evaluation, or
-    ACCEPTED once the event is found: the earlier of the two, its state in vecs[W_S1] and its
-    time in io[IO_DT]."""
+    in vecs[W_S1] (and W_F1), and the iterations after it that need no step. Newton's method
+    on the step length, with the guard's exact time derivative from the flow, starts from the
+    secant guess and is kept inside a shrinking bracket (bisection where Newton would leave
+    it, integrator.next_iterate), so it converges quadratically and cannot diverge; the
+    fall's candidate is kept in W_SE (W_FE), the takeoff's in W_SE2 (W_FE2). Returns LOCATING
+    for another evaluation, or ACCEPTED once the event is found: the earlier of the two, its
+    state in vecs[W_S1] and its time in io[IO_DT], within EVENT_TIME_TOL of the root."""
     while True:
         kind = int(io[IO_KIND])
         fall = kind == GUARD_FALL
@@ -158,7 +160,7 @@ def location_step(vecs: np.ndarray, p: np.ndarray, io: np.ndarray) -> int:
                     if _needs_step(vecs, io):
                         return LOCATING
                     continue
-                c = c_new  # (locate_event's last iterate, not evaluated)
+                c = c_new  # (the last iterate, not evaluated: as it always was)
         io[IO_LOCATING] = 0.0
         if fall:
             io[IO_DT], io[IO_EVENT] = c, GUARD_FALL
