@@ -74,7 +74,7 @@ from slipmj.strategies.base import (
     N_MP,
 )
 from slipmj.strategies.dispatch import start_segment
-from slipmj.swing import SEG_N, hold_segment
+from slipmj.swing import hold_segment
 
 # Columns of a GaitInit row (slipmj.sweep.grid.AXES order).
 G_SPEED, G_VY0, G_ATTACK, G_PHI0, G_LP0 = range(5)
@@ -113,9 +113,10 @@ def gait_start(code: int, sp: np.ndarray, lp: float, gravity: float, rest: float
 @njit(cache=True)
 def new_lanes(mass: float, gravity: float, stiffness: float, rest: float, steps: int) -> tuple:
     """The LANES lanes of a batch (run_range's ``lanes``), each with no run yet: the runs'
-    workspaces stacked by lane, their records, start, end and swing motions, and where each
-    lane stands (its point, -1 for none; the rows its last run wrote; whether it waits for
-    stance steps; whether points are left for it)."""
+    workspaces stacked by lane, their records and start states, and where each lane stands
+    (its point, -1 for none; the rows its last run wrote; whether it waits for stance steps;
+    whether points are left for it). A run's swing motions and end state are the batch's
+    output rows of its point."""
     vecs = np.zeros((LANES, N_W, N_STATE))
     vecs[:, W_S, 1] = rest  # (a lane with no run steps a spring at rest, harmlessly)
     ps = np.empty((LANES, N_PARAM))
@@ -125,8 +126,7 @@ def new_lanes(mass: float, gravity: float, stiffness: float, rest: float, steps:
         ios[r, IO_H] = INITIAL_STEP
     return (vecs, np.empty((LANES, WORK_ROWS, N_STATE)), np.empty((LANES, N_MP)),
             np.empty((LANES, N_H)), ps, np.empty((LANES, 2, 1)), ios,
-            np.empty((LANES, steps + 1, N_REC)), np.empty((LANES, N_ST)),
-            np.empty((LANES, N_ST)), np.empty((LANES, 2, SEG_N)), np.full(LANES, -1),
+            np.empty((LANES, steps + 1, N_REC)), np.empty((LANES, N_ST)), np.full(LANES, -1),
             np.full(LANES, steps + 1), np.zeros(LANES, np.bool_), np.ones(LANES, np.bool_))
 
 
@@ -159,8 +159,8 @@ def run_range(gaits: np.ndarray, states: np.ndarray, segs: np.ndarray, sps: np.n
     bit.
     """
     n = gaits.shape[0] if gaits.shape[0] > 0 else states.shape[0]
-    (vecs, ks, mps, hss, ps, levss, ios, recs, lane_state, lane_end, lane_segs, lane_point,
-     lane_dirty, in_stance, alive) = lanes
+    (vecs, ks, mps, hss, ps, levss, ios, recs, lane_state, lane_point, lane_dirty, in_stance,
+     alive) = lanes
     no_samples = np.empty((0, N_SMP))  # (a batch never samples)
     kept_rows = np.empty(16, np.int64)
     kept = np.empty((16 if keep > 0 else 0, steps + 1, N_REC))
@@ -179,14 +179,14 @@ def run_range(gaits: np.ndarray, states: np.ndarray, segs: np.ndarray, sps: np.n
                         alive[r] = False
                         break
                     _start(point, gaits, states, segs, sps, lps, code, gravity, rest, foot_y,
-                           lane_state[r], lane_segs[r], mps[r], hss[r])
+                           lane_state[r], out_segs[point], mps[r], hss[r])
                     io[IO_RESUME] = 0.0
                     lane_point[r] = point
                     point += 1
                 i = lane_point[r]
                 wanted, _ = advance_run(
                     (vecs[r], ks[r], mps[r], hss[r], ps[r], levss[r], no_samples, io), recs[r],
-                    lane_dirty[r], lane_end[r], lane_segs[r], no_samples, mass, gravity,
+                    lane_dirty[r], out_end[i], out_segs[i], no_samples, mass, gravity,
                     stiffness, rest, code, sps[i], edges, levels, lane_state[r], steps,
                     apex_stop, stance_timeout, 0.0, work_limit)
                 if wanted == STANCE_WANTED:
@@ -201,9 +201,6 @@ def run_range(gaits: np.ndarray, states: np.ndarray, segs: np.ndarray, sps: np.n
                 out_code[i] = outcome
                 out_steps[i] = touchdowns - 1
                 out_drift[i] = io[IO_DRIFT]
-                copy_into(out_end[i], lane_end[r])
-                for leg in range(2):
-                    copy_into(out_segs[i, leg], lane_segs[r, leg])
                 if keep == 2 or (keep == 1 and outcome == 0):
                     if n_kept == kept.shape[0]:
                         kept, kept_rows = _grown_kept(kept, kept_rows, n_kept)
@@ -217,16 +214,16 @@ def run_range(gaits: np.ndarray, states: np.ndarray, segs: np.ndarray, sps: np.n
                 lane_point[r] = -1
         if not alive.any() or stances >= budget:
             break
-        stances += _stances(vecs, ps, ios, ks, levss, edges, levels, in_stance, mass, gravity,
+        stances += _stances(vecs, ps, ios, levss, edges, levels, in_stance, mass, gravity,
                             stiffness, rest, rtol, atol, work_limit)
     return point, ended, kept_rows[:n_kept].copy(), kept[:n_kept].copy()
 
 
 @njit(cache=True, _nrt=False)
-def _stances(vecs: np.ndarray, ps: np.ndarray, ios: np.ndarray, ks: np.ndarray,
-             levss: np.ndarray, edges: np.ndarray, levels: np.ndarray, in_stance: np.ndarray,
-             mass: float, gravity: float, stiffness: float, rest: float, rtol: float,
-             atol: float, work_limit: int) -> int:
+def _stances(vecs: np.ndarray, ps: np.ndarray, ios: np.ndarray, levss: np.ndarray,
+             edges: np.ndarray, levels: np.ndarray, in_stance: np.ndarray, mass: float,
+             gravity: float, stiffness: float, rest: float, rtol: float, atol: float,
+             work_limit: int) -> int:
     """Steps in every lane (the runs' arrays stacked by lane, as new_lanes keeps them), and
     each lane in a stance on with its own, until at least one has ended its stance; returns
     how many did. (Without numba's runtime: a lane's views count no references.)"""

@@ -59,7 +59,6 @@ from slipmj.analytic.stance import (
     IO_END,
     IO_FRONT,
     IO_H,
-    IO_I_FIRST,
     IO_I_NEXT,
     IO_LEG,
     IO_LP,
@@ -425,7 +424,7 @@ def _stance(vecs: np.ndarray, k: np.ndarray, p: np.ndarray, edges: np.ndarray,
         err = dop853_step(s, f, io[IO_H], p, k, s1, f1, rtol, atol)
         taken = step_taken(err, vecs, p, edges, ground, io)
         while taken == LOCATING:  # (an event inside the step: its root search's steps)
-            dop853_step(s, f, io[IO_H], p, k, s1, f1, 1.0, 1.0)
+            state_after(s, f, io[IO_H], p, k, s1, f1)
             taken = location_step(vecs, p, io)
         if taken == FAILED:
             break
@@ -450,10 +449,10 @@ def _stance(vecs: np.ndarray, k: np.ndarray, p: np.ndarray, edges: np.ndarray,
 
 @njit(cache=True)
 def advance_run(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray, segs: np.ndarray,
-            buf: np.ndarray, mass: float, gravity: float, stiffness: float, rest: float,
-            code: int, sp: np.ndarray, edges: np.ndarray, levels: np.ndarray,
-            state: np.ndarray, steps: int, apex_stop: int, stance_timeout: float,
-            sample_dt: float, work_limit: int) -> tuple:
+                buf: np.ndarray, mass: float, gravity: float, stiffness: float, rest: float,
+                code: int, sp: np.ndarray, edges: np.ndarray, levels: np.ndarray,
+                state: np.ndarray, steps: int, apex_stop: int, stance_timeout: float,
+                sample_dt: float, work_limit: int) -> tuple:
     """A run of the hybrid loop up to its next stance, whose steps it leaves to the caller.
 
     With io[IO_RESUME] (the workspace's mailbox) 0 it starts the run from ``state`` and
@@ -478,7 +477,7 @@ def advance_run(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray, segs:
     resume = io[IO_RESUME] != 0.0
     if resume:  # after a stance: the loop's state from the mailbox
         t, h, drift, lp, e0 = io[IO_T], io[IO_H], io[IO_DRIFT], io[IO_LP], io[IO_E0]
-        n_smp, i_first, i_next = int(io[IO_N_SMP]), int(io[IO_I_FIRST]), int(io[IO_I_NEXT])
+        n_smp, i_next = int(io[IO_N_SMP]), int(io[IO_I_NEXT])
         stance, front, row, nxt = int(io[IO_STANCE]), int(io[IO_FRONT]), int(io[IO_ROW]), \
             int(io[IO_NXT])
         outcome = -1
@@ -491,7 +490,7 @@ def advance_run(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray, segs:
         lp = state[ST_LP]
         e0 = state[ST_E0]
         n_smp = 0
-        i_first = i_next = int(state[ST_NEXT_SAMPLE])
+        i_next = int(state[ST_NEXT_SAMPLE])
         h = INITIAL_STEP
         outcome = -1
         set_stance_params(p, mass, gravity, stiffness, rest, state[ST_FOOT_X], state[ST_FOOT_Y])
@@ -533,7 +532,7 @@ def advance_run(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray, segs:
                 io[IO_LEG], io[IO_E0], io[IO_DRIFT], io[IO_END] = leg, e0, drift, STANCE_GOES_ON
                 io[IO_STANCE], io[IO_FRONT], io[IO_LP], io[IO_ROW], io[IO_NXT] = \
                     stance, front, lp, row, nxt
-                io[IO_N_SMP], io[IO_I_FIRST], io[IO_I_NEXT] = n_smp, i_first, i_next
+                io[IO_N_SMP], io[IO_I_NEXT] = n_smp, i_next
                 io[IO_RESUME] = 1.0
                 return STANCE_WANTED, buf
             resume = False
@@ -730,8 +729,7 @@ def advance_run(work: tuple, rec: np.ndarray, dirty: int, end: np.ndarray, segs:
     in_stance = stance >= 0
     end_stance = stance if in_stance else -1
     _legs(t, s, segs, end_stance, p[P_FOOT_X], p[P_FOOT_Y], legs)
-    # (every sample before this one was taken at a time i * sample_dt)
-    if sampling and (i_next == i_first or (i_next - 1) * sample_dt < t):
+    if sampling and (n_smp == 0 or buf[n_smp - 1, SMP_T] < t):
         buf = _write_sample(buf, n_smp, t, s, legs, lp, end_stance, p[P_FOOT_X], p[P_FOOT_Y],
                             front)
         n_smp += 1

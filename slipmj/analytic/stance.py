@@ -34,17 +34,17 @@ from slipmj.outcomes import FALL, INTEGRATION_FAILED, STANCE_TIMEOUT, STEP_LIMIT
 
 # A run's mailbox: the stance's state between its steps (time, step length, the limits, the
 # stance leg's length, the energy check), the error norm of the step taken and what it found,
-# the rest of the hybrid loop's state while it waits (slipmj.analytic.engine.advance: 1 in
+# the rest of the hybrid loop's state while it waits (slipmj.analytic.engine.advance_run: 1 in
 # IO_RESUME), and how the run ended.
 (IO_T, IO_H, IO_T_LIMIT, IO_WORK, IO_LEG, IO_E0, IO_DRIFT, IO_END, IO_ERR, IO_H_NEXT, IO_DT,
- IO_EVENT, IO_LEG1, IO_STANCE, IO_FRONT, IO_LP, IO_ROW, IO_NXT, IO_N_SMP, IO_I_FIRST,
- IO_I_NEXT, IO_RESUME, IO_OUTCOME, IO_ROWS) = range(24)
+ IO_EVENT, IO_LEG1, IO_STANCE, IO_FRONT, IO_LP, IO_ROW, IO_NXT, IO_N_SMP, IO_I_NEXT,
+ IO_RESUME, IO_OUTCOME, IO_ROWS) = range(23)
 # An event being located inside an accepted step of length IO_STEP: the guard (IO_KIND), its
 # bracket and iterate (Newton's method on the step length), the evaluations
 # made, and the takeoff guard at the step's ends when a takeoff is to be located after a fall.
 (IO_LOCATING, IO_STEP, IO_KIND, IO_A, IO_B, IO_C, IO_EVALS, IO_TAKEOFF_TOO, IO_G0, IO_G1) = \
-    range(24, 34)
-N_IO = 34
+    range(23, 33)
+N_IO = 33
 STANCE_GOES_ON = -1.0  # io[IO_END] while the stance lasts; then -2 (takeoff) or an outcome
 TAKEOFF = -2.0
 REJECTED, ACCEPTED, FAILED, LOCATING = range(4)  # what step_taken found
