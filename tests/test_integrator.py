@@ -9,6 +9,7 @@ from scipy.integrate._ivp import dop853_coefficients as scipy_tableau
 
 from slipmj.analytic import dop853_tableau as tableau
 from slipmj.analytic.dynamics import (
+    GUARD_FALL,
     GUARD_TAKEOFF,
     P_FOOT_X,
     P_FOOT_Y,
@@ -90,15 +91,10 @@ def test_step_error_falls_steeply_with_the_step():
     assert errors[2] < 1e-11
 
 
-def test_takeoff_located_to_the_tolerance():
-    # Integrate close to takeoff with small steps, then locate it inside one 5 ms step, as a
-    # stance does (slipmj.analytic.stance: the step accepted, then the root search's steps).
-    s, h = S0.copy(), 1e-3
-    while True:
-        nxt = _step(s, h)
-        if guard(GUARD_TAKEOFF, nxt, P) >= 0.0 and guard(GUARD_TAKEOFF, s, P) < 0.0:
-            break
-        s = nxt
+def _accepted_step(s, h):
+    """A stance's step of h from s, events located, as a stance takes it (slipmj.analytic.stance:
+    the step accepted, then the root search's steps): (what it came to, the root search's
+    steps, the workspace's 4-vectors, the mailbox). The ground is flat at y = 0."""
     p = P.copy()
     vecs, io, k = np.zeros((N_W, 4)), np.zeros(N_IO), np.empty((WORK_ROWS, 4))
     vecs[W_S] = s
@@ -109,6 +105,19 @@ def test_takeoff_located_to_the_tolerance():
     while taken == LOCATING:
         dop853_step(vecs[W_S], vecs[W_F], io[IO_H], p, k, vecs[W_S1], vecs[W_F1], 1.0, 1.0)
         taken, evaluations = location_step(vecs, p, io), evaluations + 1
+    return taken, evaluations, vecs, io
+
+
+def test_takeoff_located_to_the_tolerance():
+    # Integrate close to takeoff with small steps, then locate it inside one 5 ms step, as a
+    # stance does (slipmj.analytic.stance: the step accepted, then the root search's steps).
+    s, h = S0.copy(), 1e-3
+    while True:
+        nxt = _step(s, h)
+        if guard(GUARD_TAKEOFF, nxt, P) >= 0.0 and guard(GUARD_TAKEOFF, s, P) < 0.0:
+            break
+        s = nxt
+    taken, evaluations, vecs, io = _accepted_step(s, h)
     assert taken == ACCEPTED and io[IO_EVENT] == GUARD_TAKEOFF and 2 <= evaluations <= 9
     dt, out = io[IO_DT], vecs[W_S1]
     assert 0.0 < dt < h
@@ -116,6 +125,16 @@ def test_takeoff_located_to_the_tolerance():
     rate = ((out[0]) * out[2] + out[1] * out[3]) / math.hypot(out[0], out[1])
     # |l - l0| / l' is the distance in time to the root: within 1e-13 s
     assert abs(guard(GUARD_TAKEOFF, out, P)) / rate < 1e-13
+
+
+def test_a_fall_at_the_steps_start_is_located_there_without_a_step():
+    """The CoM on the ground at a step's start, moving down: the root search's first iterate
+    is the start itself (the secant's guess is 0), whose state needs no step: the fall is at
+    dt = 0, in the start's state."""
+    s = np.array([-0.9, 0.0, 0.5, -1.0])  # (the spring compressed: no takeoff in the step)
+    taken, evaluations, vecs, io = _accepted_step(s, 1e-3)
+    assert taken == ACCEPTED and io[IO_EVENT] == GUARD_FALL and evaluations == 0
+    assert io[IO_DT] == 0.0 and vecs[W_S1].tobytes() == s.tobytes()
 
 
 def test_unrolled_step_is_the_loops_to_the_last_bit():
